@@ -469,31 +469,39 @@ fn replay_robot(
     Ok(r)
 }
 
-/// Runs `monitors` over every joint state of `rec`; calls `each` with every output.
+/// Runs `monitors` over every joint state of `states` as they are decoded; calls `each` with
+/// every output (sample index, the joint state, monitor index, output). Returns how many
+/// samples the monitors refused.
 fn replay_into(
     robot: &Robot<N>,
-    rec: &collisense_log::Recording,
+    states: collisense_log::JointStateStream,
     monitors: &mut [collisense_model::monitors::Monitor<N>],
     bar: &ProgressBar,
-    mut each: impl FnMut(usize, f64, usize, &collisense_model::monitors::MonitorOutput<N>),
-) -> usize {
+    mut each: impl FnMut(
+        usize,
+        &collisense_log::JointStateMsg,
+        usize,
+        &collisense_model::monitors::MonitorOutput<N>,
+    ),
+) -> Result<usize, Failure> {
     let n = robot.model.dof();
     let mut ws = collisense_core::Workspace::<N>::new();
     let surfaces = robot.link_surfaces(true);
     let mut refused = 0;
-    for (k, m) in rec.joint_states.iter().enumerate() {
+    states.for_each(|k, m| {
         let s = record::from_message(m, n);
         for (i, mon) in monitors.iter_mut().enumerate() {
             match mon.step(robot, &mut ws, &s, &surfaces) {
-                Ok(o) => each(k, s.t, i, &o),
+                Ok(o) => each(k, m, i, &o),
                 Err(_) => refused += 1,
             }
         }
         if k % 1000 == 0 {
             bar.set_position(k as u64);
         }
-    }
-    refused
+        true
+    })?;
+    Ok(refused)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -506,10 +514,11 @@ fn replay(
     profile: Option<&Path>,
     out: Option<&Path>,
 ) -> Result<serde_json::Value, Failure> {
-    let t_read = Instant::now();
-    let rec = collisense_log::read_joint_states(input)?;
-    let read_s = t_read.elapsed().as_secs_f64();
-    if rec.joint_states.is_empty() {
+    let t0 = Instant::now();
+    let states = collisense_log::JointStateStream::open(input)?;
+    let rec = states.info.clone();
+    let samples = states.len;
+    if samples == 0 {
         return Err(usage(format!(
             "{}: no joint states (/joint_state or sensor_msgs/JointState)",
             input.display()
@@ -547,12 +556,12 @@ fn replay(
         )?),
         None => None,
     };
-    let bar = ui.bar(rec.joint_states.len(), "replay");
-    let t0 = Instant::now();
+    let bar = ui.bar(samples, "replay");
+    let t_monitors = Instant::now();
     let mut detections: BTreeMap<String, Option<f64>> =
         names.iter().map(|n| (n.clone(), None)).collect();
     let mut error = None;
-    let refused = replay_into(&robot, &rec, &mut mons, &bar, |k, t, i, o| {
+    let refused = replay_into(&robot, states, &mut mons, &bar, |_, m, i, o| {
         if let Some(d) = o.detection {
             let e = detections.entry(names[i].clone()).or_insert(None);
             if d.collision && e.is_none() {
@@ -562,30 +571,30 @@ fn replay(
         if let Some(w) = writer.as_mut() {
             let mut res = Ok(());
             if i == 0 {
-                res = w.joint_state(&rec.joint_states[k]);
+                res = w.joint_state(m);
             }
             if res.is_ok() {
-                res = w.monitor(&names[i], &record::monitor(t, o, &robot));
+                res = w.monitor(&names[i], &record::monitor(m.time(), o, &robot));
             }
             if let Err(e) = res {
                 error.get_or_insert(e.to_string());
             }
         }
-    });
+    })?;
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
+    let setup_s = t_monitors.duration_since(t0).as_secs_f64();
     if let Some(e) = error {
         return Err(runtime(e));
     }
     if let Some(w) = writer {
         w.finish()?;
     }
-    let rate = rec.joint_states.len() as f64 / wall;
-    let total = rec.joint_states.len() as f64 / (wall + read_s);
+    let rate = samples as f64 / wall;
     ui.say(&format!(
-        "{} joint states: read and decoded in {read_s:.3} s, through {} monitors in {wall:.3} s ({rate:.3e} samples/s; {total:.3e} samples/s with the reading){}",
-        rec.joint_states.len(),
+        "{samples} joint states read, decoded and through {} monitors in {wall:.3} s: {rate:.3e} samples/s (decoding runs ahead on {} threads; opening and setup {setup_s:.3} s of it){}",
         names.len(),
+        std::thread::available_parallelism().map_or(1, |n| n.get()),
         if refused > 0 { format!(", {refused} samples refused") } else { String::new() }
     ));
     for (n, t) in &detections {
@@ -597,7 +606,7 @@ fn replay(
         ));
     }
     Ok(
-        serde_json::json!({"samples": rec.joint_states.len(), "monitors": names, "read_s": read_s, "wall_s": wall, "samples_per_s": rate, "samples_per_s_with_reading": total, "refused": refused, "detections": detections, "truncated": rec.truncated}),
+        serde_json::json!({"samples": samples, "monitors": names, "setup_s": setup_s, "wall_s": wall, "samples_per_s": rate, "refused": refused, "detections": detections, "truncated": rec.truncated}),
     )
 }
 
@@ -617,9 +626,9 @@ fn calibrate(
     let mut max: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     let mut samples = 0usize;
     for input in inputs {
-        let rec = collisense_log::read(input)?;
         match monitors {
             None => {
+                let rec = collisense_log::read(input)?;
                 if rec.monitors.is_empty() {
                     return Err(usage(format!(
                         "{}: no monitor channels; give --monitors to replay",
@@ -640,7 +649,8 @@ fn calibrate(
                 }
             }
             Some(cfg_path) => {
-                let robot = replay_robot(robot, None, &rec)?;
+                let states = collisense_log::JointStateStream::open(input)?;
+                let robot = replay_robot(robot, None, &states.info)?;
                 let mut cfg = monitors_config(cfg_path)?;
                 for m in &mut cfg.monitor {
                     m.thresholds = None;
@@ -652,8 +662,8 @@ fn calibrate(
                 )?;
                 let names: Vec<String> = mons.iter().map(|m| m.name.clone()).collect();
                 let n = robot.model.dof();
-                let bar = ui.bar(rec.joint_states.len(), "calibrate");
-                replay_into(&robot, &rec, &mut mons, &bar, |_, _, i, o| {
+                let bar = ui.bar(states.len, "calibrate");
+                replay_into(&robot, states, &mut mons, &bar, |_, _, i, o| {
                     let dims = if o.scalar { 1 } else { n };
                     let m = max
                         .entry(names[i].clone())
@@ -662,7 +672,7 @@ fn calibrate(
                         *a = a.max(o.mu[j].abs());
                     }
                     samples += 1;
-                });
+                })?;
                 bar.finish_and_clear();
             }
         }

@@ -4,19 +4,24 @@
 //! on request; chunked, compressed (zstd or lz4), with a summary and index. A recording
 //! finishes a chunk at least every second, so a killed process loses at most that much.
 
+mod chunk_reader;
+mod joint_state_json;
 pub mod messages;
 pub mod ros2;
+mod stream;
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use mcap::read::Options;
 use mcap::records::MessageHeader;
 
 pub use messages::*;
+pub use stream::JointStateStream;
 
 /// Errors of recording and replay: they name the file, the channel and the message index.
 #[derive(Debug, thiserror::Error)]
@@ -122,6 +127,14 @@ impl RobotSource {
     }
 }
 
+/// Uncompressed size at which a chunk is closed [bytes].
+const CHUNK_SIZE: usize = 256 * 1024;
+
+/// Uncompressed size of a chunk of joint states [bytes]: smaller, so that a file cut
+/// anywhere has its joint states nearly as far as its other streams (about 90 samples of a
+/// 7-dof arm behind at most).
+const JOINT_STATE_CHUNK_SIZE: usize = 64 * 1024;
+
 /// An MCAP recorder.
 pub struct Recorder<W: Write + Seek> {
     writer: mcap::Writer<W>,
@@ -135,6 +148,10 @@ pub struct Recorder<W: Write + Seek> {
     ros2_wrenches: HashMap<String, u16>,
     joint_names: Vec<String>,
     sequence: u32,
+    /// Joint states wait here and go to the file in chunks of their own, so that a replay
+    /// decompresses nothing else.
+    pending: Vec<(MessageHeader, Vec<u8>)>,
+    pending_bytes: usize,
     last_flush: Instant,
     flush_every: Duration,
     finished: bool,
@@ -177,7 +194,7 @@ impl<W: Write + Seek> Recorder<W> {
             .compression(compression)
             .profile("")
             .library(concat!("collisense ", env!("CARGO_PKG_VERSION")))
-            .chunk_size(Some(256 * 1024))
+            .chunk_size(Some(CHUNK_SIZE as u64))
             .create(w)
             .map_err(|e| io(file, e))?;
         let mut meta = BTreeMap::new();
@@ -255,27 +272,54 @@ impl<W: Write + Seek> Recorder<W> {
             ros2_wrenches: HashMap::new(),
             joint_names: joint_names.to_vec(),
             sequence: 0,
+            pending: Vec::new(),
+            pending_bytes: 0,
             last_flush: Instant::now(),
             flush_every: Duration::from_secs(1),
             finished: false,
         })
     }
 
-    fn put(&mut self, channel: u16, t: Stamp, data: &[u8]) -> Result<(), LogError> {
+    fn header(&mut self, channel: u16, t: Stamp) -> MessageHeader {
         self.sequence = self.sequence.wrapping_add(1);
-        let header = MessageHeader {
+        MessageHeader {
             channel_id: channel,
             sequence: self.sequence,
             log_time: t.nanos(),
             publish_time: t.nanos(),
-        };
+        }
+    }
+
+    fn put(&mut self, channel: u16, t: Stamp, data: &[u8]) -> Result<(), LogError> {
+        let header = self.header(channel, t);
         self.writer
             .write_to_known_channel(&header, data)
             .map_err(|e| io(&self.file, e))?;
+        self.flush_if_due()
+    }
+
+    fn flush_if_due(&mut self) -> Result<(), LogError> {
         if self.last_flush.elapsed() >= self.flush_every {
             self.flush()?;
         }
         Ok(())
+    }
+
+    /// Writes the waiting joint states as chunks of their own.
+    fn write_pending(&mut self) -> Result<(), LogError> {
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        // Close the chunk of other messages, write the joint states, close their chunk.
+        self.writer.flush().map_err(|e| io(&self.file, e))?;
+        for (header, data) in &self.pending {
+            self.writer
+                .write_to_known_channel(header, data)
+                .map_err(|e| io(&self.file, e))?;
+        }
+        self.pending.clear();
+        self.pending_bytes = 0;
+        self.writer.flush().map_err(|e| io(&self.file, e))
     }
 
     fn monitor_channel(&mut self, name: &str) -> Result<u16, LogError> {
@@ -306,7 +350,13 @@ impl<W: Write + Seek> Recorder<W> {
     /// Writes a joint state.
     pub fn joint_state(&mut self, m: &JointStateMsg) -> Result<(), LogError> {
         let data = serde_json::to_vec(m).map_err(|e| io(&self.file, e))?;
-        self.put(self.joint_state, m.timestamp, &data)?;
+        let header = self.header(self.joint_state, m.timestamp);
+        self.pending_bytes += data.len();
+        self.pending.push((header, data));
+        if self.pending_bytes >= JOINT_STATE_CHUNK_SIZE {
+            self.write_pending()?;
+        }
+        self.flush_if_due()?;
         if let Some(c) = self.ros2_joint_states {
             let data = ros2::encode_joint_state(
                 m.timestamp.secs(),
@@ -357,6 +407,7 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// Finishes the current chunk and flushes it to the file.
     pub fn flush(&mut self) -> Result<(), LogError> {
+        self.write_pending()?;
         self.writer.flush().map_err(|e| io(&self.file, e))?;
         self.last_flush = Instant::now();
         Ok(())
@@ -365,6 +416,7 @@ impl<W: Write + Seek> Recorder<W> {
     /// Writes the summary and the footer.
     pub fn finish(mut self) -> Result<(), LogError> {
         self.finished = true;
+        self.write_pending()?;
         self.writer.finish().map_err(|e| io(&self.file, e))?;
         Ok(())
     }
@@ -373,6 +425,7 @@ impl<W: Write + Seek> Recorder<W> {
 impl<W: Write + Seek> Drop for Recorder<W> {
     fn drop(&mut self) {
         if !self.finished {
+            let _ = self.write_pending();
             let _ = self.writer.finish();
         }
     }
@@ -399,34 +452,11 @@ pub struct Recording {
     pub robot: Option<RobotSource>,
 }
 
-fn check_time(
-    file: &str,
-    topic: &str,
-    index: usize,
-    prev: &mut Option<f64>,
-    t: f64,
-) -> Result<(), LogError> {
-    if let Some(p) = *prev {
-        if t < p {
-            return Err(LogError::Message {
-                file: file.to_owned(),
-                channel: topic.to_owned(),
-                index,
-                message: format!("time goes back from {p:.6} s to {t:.6} s"),
-            });
-        }
-    }
-    *prev = Some(t);
-    Ok(())
-}
-
 /// Reads a recording: our channels, and any `sensor_msgs/msg/JointState` channel (CDR) as joint
 /// states when there is no `/joint_state` channel. A file cut short (a killed recorder) is read
 /// up to its last complete chunk and flagged `truncated`.
 pub fn read(path: &Path) -> Result<Recording, LogError> {
-    let file = path.display().to_string();
-    let data = std::fs::read(path).map_err(|e| io(&file, format!("cannot read: {e}")))?;
-    read_bytes(&data, &file)
+    read_path(path, Streams::All)
 }
 
 /// What to decode.
@@ -446,14 +476,98 @@ pub fn read_bytes(data: &[u8], file: &str) -> Result<Recording, LogError> {
 
 /// Reads only the joint states of a recording (fast: the other channels are not decoded).
 pub fn read_joint_states(path: &Path) -> Result<Recording, LogError> {
+    read_path(path, Streams::JointStates)
+}
+
+const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+
+/// A finished file is read in place: its summary from the end, then only the chunks wanted.
+/// Anything else is read whole and linearly.
+fn read_path(path: &Path, streams: Streams) -> Result<Recording, LogError> {
     let file = path.display().to_string();
+    if let Some(rec) = read_file_indexed(path, &file, streams) {
+        return rec;
+    }
     let data = std::fs::read(path).map_err(|e| io(&file, format!("cannot read: {e}")))?;
-    read_bytes_with(&data, &file, Streams::JointStates)
+    read_bytes_with(&data, &file, streams)
+}
+
+/// Reads `len` bytes at `offset` of a file shared by the reading threads.
+pub(crate) struct SharedFile(File);
+
+impl SharedFile {
+    #[cfg(unix)]
+    pub(crate) fn read_at(&self, offset: u64, buf: &mut [u8]) -> bool {
+        use std::os::unix::fs::FileExt;
+        self.0.read_exact_at(buf, offset).is_ok()
+    }
+
+    #[cfg(not(unix))]
+    pub(crate) fn read_at(&self, offset: u64, buf: &mut [u8]) -> bool {
+        use std::io::{Read, SeekFrom};
+        // One handle per call: no shared cursor between threads.
+        let Ok(mut f) = self.0.try_clone() else {
+            return false;
+        };
+        f.seek(SeekFrom::Start(offset)).is_ok() && f.read_exact(buf).is_ok()
+    }
+}
+
+/// A finished file's summary, read from its end, and the file to read its chunks from;
+/// `None` for a cut file or one without a summary.
+pub(crate) fn open_summary(path: &Path) -> Option<(SharedFile, mcap::Summary)> {
+    use mcap::sans_io::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
+    use std::io::Read;
+    let mut f = File::open(path).ok()?;
+    let len = f.metadata().ok()?.len();
+    if len < 2 * MAGIC.len() as u64 {
+        return None;
+    }
+    let shared = SharedFile(f.try_clone().ok()?);
+    let mut head = [0u8; 8];
+    let mut tail = [0u8; 8];
+    if !shared.read_at(0, &mut head) || !shared.read_at(len - 8, &mut tail) {
+        return None;
+    }
+    if head != MAGIC || tail != MAGIC {
+        return None;
+    }
+    let mut reader =
+        SummaryReader::new_with_options(SummaryReaderOptions::default().with_file_size(len));
+    while let Some(event) = reader.next_event() {
+        match event.ok()? {
+            SummaryReadEvent::ReadRequest(n) => {
+                let got = f.read(reader.insert(n)).ok()?;
+                reader.notify_read(got);
+            }
+            SummaryReadEvent::SeekRequest(to) => {
+                let pos = f.seek(to).ok()?;
+                reader.notify_seeked(pos);
+            }
+        }
+    }
+    Some((shared, reader.finish()?))
+}
+
+fn read_file_indexed(
+    path: &Path,
+    file: &str,
+    streams: Streams,
+) -> Option<Result<Recording, LogError>> {
+    let (shared, summary) = open_summary(path)?;
+    read_indexed(&summary, file, streams, &|c, buf| {
+        buf.resize(c.chunk_length as usize, 0);
+        shared.read_at(c.chunk_start_offset, buf)
+    })
 }
 
 /// [`read_bytes`] decoding only `streams`.
+///
+/// A finished file is read through its summary: the chunk index says which chunks hold the
+/// wanted channels (a recorder keeps joint states in chunks of their own), and the chunks are
+/// decompressed and decoded on every core. The result is checked against the summary's
+/// message counts; a cut file, or one whose summary does not add up, is read linearly.
 pub fn read_bytes_with(data: &[u8], file: &str, streams: Streams) -> Result<Recording, LogError> {
-    const MAGIC: &[u8] = b"\x89MCAP0\r\n";
     if !data.starts_with(MAGIC) {
         return Err(LogError::Mcap {
             file: file.to_owned(),
@@ -464,20 +578,400 @@ pub fn read_bytes_with(data: &[u8], file: &str, streams: Streams) -> Result<Reco
             },
         });
     }
+    let finished = data.len() >= 2 * MAGIC.len() && data.ends_with(MAGIC);
+    if finished {
+        let summary = mcap::Summary::read(data).ok().flatten();
+        let rec = summary.and_then(|summary| {
+            read_indexed(&summary, file, streams, &|c, buf| {
+                let start = c.chunk_start_offset as usize;
+                let Some(bytes) = data.get(start..start.saturating_add(c.chunk_length as usize))
+                else {
+                    return false;
+                };
+                buf.clear();
+                buf.extend_from_slice(bytes);
+                true
+            })
+        });
+        if let Some(rec) = rec {
+            return rec;
+        }
+    }
+    read_linear(data, file, streams, !finished)
+}
+
+/// What a channel's messages are, from its topic, schema and encoding; `Err` is the reason
+/// its messages cannot be read.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum Kind {
+    JointState,
+    GroundTruth,
+    Event,
+    Monitor(String),
+    Ros,
+    Other,
+}
+
+pub(crate) fn kind(ch: &mcap::Channel) -> Result<Kind, String> {
+    let schema = ch.schema.as_ref().map_or("", |s| s.name.as_str());
+    let expect = |want: &str, k: Kind| {
+        if schema == want {
+            Ok(k)
+        } else {
+            Err(format!("schema is \"{schema}\", expected \"{want}\""))
+        }
+    };
+    if ch.topic == JOINT_STATE {
+        expect("collisense.JointState", Kind::JointState)
+    } else if ch.topic == GROUND_TRUTH {
+        expect("collisense.GroundTruth", Kind::GroundTruth)
+    } else if ch.topic == EVENTS {
+        expect("collisense.Event", Kind::Event)
+    } else if let Some(name) = ch.topic.strip_prefix(MONITOR_PREFIX) {
+        expect("collisense.Monitor", Kind::Monitor(name.to_owned()))
+    } else if schema == "sensor_msgs/msg/JointState" || schema == "sensor_msgs/JointState" {
+        if ch.message_encoding != "cdr" {
+            return Err(format!(
+                "JointState in encoding \"{}\": only cdr is read",
+                ch.message_encoding
+            ));
+        }
+        Ok(Kind::Ros)
+    } else {
+        Ok(Kind::Other)
+    }
+}
+
+/// Whether `streams` wants a channel when nothing else is known (linear reading).
+fn wanted(streams: Streams, ch: &mcap::Channel) -> bool {
+    streams == Streams::All
+        || ch.topic == JOINT_STATE
+        || ch
+            .schema
+            .as_ref()
+            .is_some_and(|s| s.name.ends_with("JointState"))
+}
+
+/// One message, decoded.
+pub(crate) enum Decoded {
+    JointState(JointStateMsg),
+    GroundTruth(GroundTruthMsg),
+    Event(EventMsg),
+    Monitor(MonitorMsg),
+    Ros(ros2::RosJointState),
+    Other,
+    Bad(String),
+}
+
+pub(crate) fn decode(kind: &Result<Kind, String>, data: &[u8]) -> Decoded {
+    fn json<T: serde::de::DeserializeOwned>(
+        data: &[u8],
+        what: &str,
+        f: impl FnOnce(T) -> Decoded,
+    ) -> Decoded {
+        match serde_json::from_slice(data) {
+            Ok(m) => f(m),
+            Err(e) => Decoded::Bad(format!("not a {what}: {e}")),
+        }
+    }
+    match kind {
+        Err(e) => Decoded::Bad(e.clone()),
+        Ok(Kind::JointState) => match joint_state_json::parse(data) {
+            Some(m) => Decoded::JointState(m),
+            None => json(data, "collisense.JointState", Decoded::JointState),
+        },
+        Ok(Kind::GroundTruth) => json(data, "collisense.GroundTruth", Decoded::GroundTruth),
+        Ok(Kind::Event) => json(data, "collisense.Event", Decoded::Event),
+        Ok(Kind::Monitor(_)) => json(data, "collisense.Monitor", Decoded::Monitor),
+        Ok(Kind::Ros) => match ros2::decode_joint_state(data) {
+            Ok(m) => Decoded::Ros(m),
+            Err(e) => Decoded::Bad(format!("not a CDR sensor_msgs/JointState: {e}")),
+        },
+        Ok(Kind::Other) => Decoded::Other,
+    }
+}
+
+struct ChannelState {
+    topic: String,
+    kind: Result<Kind, String>,
+    count: usize,
+    last_time: Option<f64>,
+}
+
+/// Puts decoded messages, in file order, into a [`Recording`]: counts each channel's
+/// messages, checks that time never goes back, and turns a bad message into its error.
+struct Collector<'f> {
+    file: &'f str,
+    rec: Recording,
+    ros_states: Vec<ros2::RosJointState>,
+    channels: HashMap<u16, ChannelState>,
+}
+
+impl<'f> Collector<'f> {
+    fn new(file: &'f str) -> Self {
+        Collector {
+            file,
+            rec: Recording::default(),
+            ros_states: Vec::new(),
+            channels: HashMap::new(),
+        }
+    }
+
+    /// Registers a channel the first time one of its messages is seen.
+    fn see(&mut self, ch: &mcap::Channel) {
+        if self.channels.contains_key(&ch.id) {
+            return;
+        }
+        let schema = ch
+            .schema
+            .as_ref()
+            .map(|s| s.name.clone())
+            .unwrap_or_default();
+        self.rec.channels.push((ch.topic.clone(), schema));
+        if ch.topic == JOINT_STATE {
+            if let Some(names) = ch.metadata.get("joint_names") {
+                self.rec.joint_names = serde_json::from_str(names).unwrap_or_default();
+            }
+            if let (Some(name), Some(urdf)) =
+                (ch.metadata.get("robot_name"), ch.metadata.get("robot_urdf"))
+            {
+                self.rec.robot = Some(RobotSource {
+                    name: name.clone(),
+                    urdf: urdf.clone(),
+                    profile: ch.metadata.get("robot_profile").cloned(),
+                });
+            }
+        }
+        self.channels.insert(
+            ch.id,
+            ChannelState {
+                topic: ch.topic.clone(),
+                kind: kind(ch),
+                count: 0,
+                last_time: None,
+            },
+        );
+    }
+
+    /// Takes the next message of channel `id` (already [`Collector::see`]n).
+    fn take(&mut self, id: u16, m: Decoded) -> Result<(), LogError> {
+        let Some(c) = self.channels.get_mut(&id) else {
+            return Ok(());
+        };
+        let index = c.count;
+        c.count += 1;
+        let time = match &m {
+            Decoded::JointState(s) => Some(s.time()),
+            Decoded::GroundTruth(g) => Some(g.timestamp.secs()),
+            Decoded::Monitor(o) => Some(o.timestamp.secs()),
+            Decoded::Ros(r) => Some(r.t),
+            _ => None,
+        };
+        let bad = |message: String| LogError::Message {
+            file: self.file.to_owned(),
+            channel: c.topic.clone(),
+            index,
+            message,
+        };
+        if let Decoded::Bad(e) = m {
+            return Err(bad(e));
+        }
+        if let Some(t) = time {
+            if let Some(p) = c.last_time {
+                if t < p {
+                    return Err(bad(format!("time goes back from {p:.6} s to {t:.6} s")));
+                }
+            }
+            c.last_time = Some(t);
+        }
+        match m {
+            Decoded::JointState(s) => self.rec.joint_states.push(s),
+            Decoded::GroundTruth(g) => self.rec.ground_truth.push(g),
+            Decoded::Event(e) => self.rec.events.push(e),
+            Decoded::Monitor(o) => {
+                if let Ok(Kind::Monitor(name)) = &c.kind {
+                    match self.rec.monitors.get_mut(name) {
+                        Some(v) => v.push(o),
+                        None => {
+                            self.rec.monitors.insert(name.clone(), vec![o]);
+                        }
+                    }
+                }
+            }
+            Decoded::Ros(r) => self.ros_states.push(r),
+            Decoded::Other | Decoded::Bad(_) => {}
+        }
+        Ok(())
+    }
+
+    fn finish(self) -> Result<Recording, LogError> {
+        ros_into_joint_states(self.file, self.rec, self.ros_states)
+    }
+}
+
+/// What one worker made of its chunks: the channels in the order their first messages came,
+/// and the wanted messages decoded, in file order.
+#[derive(Default)]
+struct Part {
+    first_seen: Vec<u16>,
+    messages: Vec<(u16, Decoded)>,
+}
+
+/// Fills a buffer with a chunk record's bytes (`chunk_length` from `chunk_start_offset`).
+type LoadChunk<'l> = dyn Fn(&mcap::records::ChunkIndex, &mut Vec<u8>) -> bool + Sync + 'l;
+
+/// Reads a finished file through its summary, in parallel; `None` if the summary is missing,
+/// unreadable or does not add up (the caller then reads linearly).
+fn read_indexed(
+    summary: &mcap::Summary,
+    file: &str,
+    streams: Streams,
+    load: &LoadChunk,
+) -> Option<Result<Recording, LogError>> {
+    let stats = summary.stats.as_ref()?;
+    // The channels to decode: in joint-state mode the /joint_state channel, or failing that
+    // every JointState-schema channel.
+    let ids: Vec<u16> = match streams {
+        Streams::All => summary.channels.keys().copied().collect(),
+        Streams::JointStates => {
+            let ours: Vec<u16> = summary
+                .channels
+                .values()
+                .filter(|c| c.topic == JOINT_STATE)
+                .map(|c| c.id)
+                .collect();
+            if ours.is_empty() {
+                summary
+                    .channels
+                    .values()
+                    .filter(|c| wanted(Streams::JointStates, c))
+                    .map(|c| c.id)
+                    .collect()
+            } else {
+                ours
+            }
+        }
+    };
+    let kinds: HashMap<u16, Result<Kind, String>> = ids
+        .iter()
+        .filter_map(|id| summary.channels.get(id).map(|c| (*id, kind(c))))
+        .collect();
+    let mut chunks: Vec<&mcap::records::ChunkIndex> = summary
+        .chunk_indexes
+        .iter()
+        .filter(|c| {
+            c.message_index_offsets.is_empty()
+                || c.message_index_offsets
+                    .keys()
+                    .any(|id| kinds.contains_key(id))
+        })
+        .collect();
+    chunks.sort_by_key(|c| c.chunk_start_offset);
+    // Contiguous runs of chunks of about equal uncompressed size, one per core.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let total: u64 = chunks.iter().map(|c| c.uncompressed_size).sum();
+    let per = total / cores.max(1) as u64 + 1;
+    let mut runs: Vec<&[&mcap::records::ChunkIndex]> = Vec::new();
+    let (mut start, mut acc) = (0, 0);
+    for (k, c) in chunks.iter().enumerate() {
+        acc += c.uncompressed_size;
+        if acc >= per || k + 1 == chunks.len() {
+            runs.push(&chunks[start..=k]);
+            start = k + 1;
+            acc = 0;
+        }
+    }
+    let work = |run: &[&mcap::records::ChunkIndex]| -> Option<Part> {
+        let mut part = Part::default();
+        let mut seen: Vec<u16> = Vec::new();
+        let mut buf = Vec::new();
+        let mut reader = chunk_reader::ChunkReader::new();
+        for c in run {
+            if !load(c, &mut buf) {
+                return None;
+            }
+            reader.messages(&buf, |id, data| {
+                if !seen.contains(&id) {
+                    seen.push(id);
+                    part.first_seen.push(id);
+                }
+                if let Some(k) = kinds.get(&id) {
+                    part.messages.push((id, decode(k, data)));
+                }
+            })?;
+        }
+        Some(part)
+    };
+    let parts: Vec<Option<Part>> = if runs.len() <= 1 {
+        runs.iter().map(|r| work(r)).collect()
+    } else {
+        std::thread::scope(|s| {
+            let handles: Vec<_> = runs.iter().map(|r| s.spawn(|| work(r))).collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().ok().flatten())
+                .collect()
+        })
+    };
+    let mut col = Collector::new(file);
+    col.rec.truncated = false;
+    let mut counts: HashMap<u16, u64> = HashMap::new();
+    for part in parts {
+        let part = part?;
+        for id in &part.first_seen {
+            col.see(summary.channels.get(id)?);
+        }
+        for (id, m) in part.messages {
+            *counts.entry(id).or_insert(0) += 1;
+            if let Err(e) = col.take(id, m) {
+                return Some(Err(e));
+            }
+        }
+    }
+    // Every message the summary counts on a decoded channel must have been found in a chunk
+    // (a writer may also put messages outside chunks).
+    for id in kinds.keys() {
+        let want = stats.channel_message_counts.get(id).copied().unwrap_or(0);
+        if counts.get(id).copied().unwrap_or(0) != want {
+            return None;
+        }
+    }
+    if streams == Streams::JointStates {
+        // The channels the summary counts messages on, though their chunks were not read.
+        let mut rest: Vec<&Arc<mcap::Channel>> = summary
+            .channels
+            .values()
+            .filter(|c| {
+                stats
+                    .channel_message_counts
+                    .get(&c.id)
+                    .is_some_and(|&n| n > 0)
+            })
+            .filter(|c| !col.channels.contains_key(&c.id))
+            .collect();
+        rest.sort_by_key(|c| c.id);
+        for c in rest {
+            col.see(c);
+        }
+    }
+    Some(col.finish())
+}
+
+/// Reads record by record, from the start: for cut files and files without a usable summary.
+fn read_linear(
+    data: &[u8],
+    file: &str,
+    streams: Streams,
+    truncated: bool,
+) -> Result<Recording, LogError> {
     let stream = mcap::MessageStream::new_with_options(data, Options::IgnoreEndMagic.into())
         .map_err(|e| LogError::Mcap {
             file: file.to_owned(),
             message: e.to_string(),
         })?;
+    let mut col = Collector::new(file);
     // A finished file ends with the footer and the magic; anything else was cut short.
-    let mut rec = Recording {
-        truncated: data.len() < 2 * MAGIC.len() || !data.ends_with(MAGIC),
-        ..Default::default()
-    };
-    let mut counts: HashMap<String, usize> = HashMap::new();
-    let mut times: HashMap<String, Option<f64>> = HashMap::new();
-    let mut ros_states: Vec<ros2::RosJointState> = Vec::new();
-    let mut seen_channels: HashMap<u16, ()> = HashMap::new();
+    col.rec.truncated = truncated;
     for item in stream {
         let msg = match item {
             Ok(m) => m,
@@ -490,7 +984,7 @@ pub fn read_bytes_with(data: &[u8], file: &str, streams: Streams) -> Result<Reco
                 ) || text.contains("EOF")
                     || text.contains("end of")
                 {
-                    rec.truncated = true;
+                    col.rec.truncated = true;
                     break;
                 }
                 return Err(LogError::Mcap {
@@ -499,93 +993,22 @@ pub fn read_bytes_with(data: &[u8], file: &str, streams: Streams) -> Result<Reco
                 });
             }
         };
-        let ch = &msg.channel;
-        let topic = ch.topic.clone();
-        let schema_name = ch
-            .schema
-            .as_ref()
-            .map(|s| s.name.clone())
-            .unwrap_or_default();
-        if seen_channels.insert(ch.id, ()).is_none() {
-            rec.channels.push((topic.clone(), schema_name.clone()));
-            if topic == JOINT_STATE {
-                if let Some(names) = ch.metadata.get("joint_names") {
-                    rec.joint_names = serde_json::from_str(names).unwrap_or_default();
-                }
-                if let (Some(name), Some(urdf)) =
-                    (ch.metadata.get("robot_name"), ch.metadata.get("robot_urdf"))
-                {
-                    rec.robot = Some(RobotSource {
-                        name: name.clone(),
-                        urdf: urdf.clone(),
-                        profile: ch.metadata.get("robot_profile").cloned(),
-                    });
-                }
-            }
-        }
-        let index = {
-            let c = counts.entry(topic.clone()).or_insert(0);
-            *c += 1;
-            *c - 1
-        };
-        let bad = |message: String| LogError::Message {
-            file: file.to_owned(),
-            channel: topic.clone(),
-            index,
-            message,
-        };
-        let expect_schema = |want: &str| -> Result<(), LogError> {
-            if schema_name != want {
-                return Err(bad(format!(
-                    "schema is \"{schema_name}\", expected \"{want}\""
-                )));
-            }
-            Ok(())
-        };
-        let prev = times.entry(topic.clone()).or_insert(None);
-        let wanted =
-            streams == Streams::All || topic == JOINT_STATE || schema_name.ends_with("JointState");
-        if !wanted {
+        col.see(&msg.channel);
+        if !wanted(streams, &msg.channel) {
             continue;
         }
-        if topic == JOINT_STATE {
-            expect_schema("collisense.JointState")?;
-            let m: JointStateMsg = serde_json::from_slice(&msg.data)
-                .map_err(|e| bad(format!("not a collisense.JointState: {e}")))?;
-            check_time(file, &topic, index, prev, m.time())?;
-            rec.joint_states.push(m);
-        } else if topic == GROUND_TRUTH {
-            expect_schema("collisense.GroundTruth")?;
-            let m: GroundTruthMsg = serde_json::from_slice(&msg.data)
-                .map_err(|e| bad(format!("not a collisense.GroundTruth: {e}")))?;
-            check_time(file, &topic, index, prev, m.timestamp.secs())?;
-            rec.ground_truth.push(m);
-        } else if topic == EVENTS {
-            expect_schema("collisense.Event")?;
-            let m: EventMsg = serde_json::from_slice(&msg.data)
-                .map_err(|e| bad(format!("not a collisense.Event: {e}")))?;
-            rec.events.push(m);
-        } else if let Some(name) = topic.strip_prefix(MONITOR_PREFIX) {
-            expect_schema("collisense.Monitor")?;
-            let m: MonitorMsg = serde_json::from_slice(&msg.data)
-                .map_err(|e| bad(format!("not a collisense.Monitor: {e}")))?;
-            check_time(file, &topic, index, prev, m.timestamp.secs())?;
-            rec.monitors.entry(name.to_owned()).or_default().push(m);
-        } else if schema_name == "sensor_msgs/msg/JointState"
-            || schema_name == "sensor_msgs/JointState"
-        {
-            if ch.message_encoding != "cdr" {
-                return Err(bad(format!(
-                    "JointState in encoding \"{}\": only cdr is read",
-                    ch.message_encoding
-                )));
-            }
-            let m = ros2::decode_joint_state(&msg.data)
-                .map_err(|e| bad(format!("not a CDR sensor_msgs/JointState: {e}")))?;
-            check_time(file, &topic, index, prev, m.t)?;
-            ros_states.push(m);
-        }
+        let m = decode(&col.channels[&msg.channel.id].kind, &msg.data);
+        col.take(msg.channel.id, m)?;
     }
+    col.finish()
+}
+
+/// A file with only ROS 2 joint states reads them as joint states (theta = q, tau_J = effort).
+fn ros_into_joint_states(
+    file: &str,
+    mut rec: Recording,
+    ros_states: Vec<ros2::RosJointState>,
+) -> Result<Recording, LogError> {
     if rec.joint_states.is_empty() && !ros_states.is_empty() {
         rec.joint_names = ros_states[0].name.clone();
         let n = rec.joint_names.len();

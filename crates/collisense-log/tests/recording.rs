@@ -529,3 +529,157 @@ fn a_ros2_only_file_reads_as_joint_states_and_mismatched_counts_are_named() {
         "{e}"
     );
 }
+
+/// Reads through [`JointStateStream`], collecting what it hands out.
+fn streamed(path: &std::path::Path) -> Result<Vec<JointStateMsg>, LogError> {
+    let s = JointStateStream::open(path)?;
+    let mut out = Vec::new();
+    let n = s.for_each(|k, m| {
+        assert_eq!(k, out.len());
+        out.push(m.clone());
+        true
+    })?;
+    assert_eq!(n, out.len());
+    Ok(out)
+}
+
+#[test]
+fn the_indexed_the_linear_and_the_streamed_reading_agree() {
+    for compression in [Compression::Zstd, Compression::Lz4, Compression::None] {
+        let w = write(
+            7,
+            3000,
+            &RecordOptions {
+                compression,
+                ..Default::default()
+            },
+        );
+        // A finished file goes through its summary, in parallel; without its last byte it is
+        // read record by record. Both give every message, in order.
+        let indexed = read_bytes(&w.bytes, "w.mcap").unwrap();
+        let linear = read_bytes(&w.bytes[..w.bytes.len() - 1], "w.mcap").unwrap();
+        assert!(!indexed.truncated && linear.truncated);
+        for r in [&indexed, &linear] {
+            assert_eq!(r.joint_states, w.js);
+            assert_eq!(r.monitors["mo"], w.mons);
+            assert_eq!(r.ground_truth, w.gt);
+            assert_eq!(r.events, w.ev);
+        }
+        assert_eq!(indexed.channels, linear.channels);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("w.mcap");
+        std::fs::write(&path, &w.bytes).unwrap();
+        let only = read_joint_states(&path).unwrap();
+        assert_eq!(only.joint_states, w.js);
+        assert!(only.monitors.is_empty() && only.ground_truth.is_empty());
+        assert_eq!(read(&path).unwrap().monitors["mo"], w.mons);
+        // The stream hands out the same states, and its header carries the joint names.
+        assert_eq!(streamed(&path).unwrap(), w.js);
+        assert_eq!(
+            JointStateStream::open(&path).unwrap().info.joint_names,
+            names(7)
+        );
+        assert_eq!(JointStateStream::open(&path).unwrap().len, 3000);
+        // A cut file streams what the whole-file reader keeps.
+        let cut = dir.path().join("cut.mcap");
+        std::fs::write(&cut, &w.bytes[..w.bytes.len() * 2 / 3]).unwrap();
+        let kept = read_joint_states(&cut).unwrap();
+        assert!(kept.truncated && !kept.joint_states.is_empty());
+        assert_eq!(streamed(&cut).unwrap(), kept.joint_states);
+        assert!(JointStateStream::open(&cut).unwrap().info.truncated);
+    }
+}
+
+#[test]
+fn joint_states_sit_in_chunks_of_their_own() {
+    let w = write(7, 2000, &RecordOptions::default());
+    let summary = mcap::Summary::read(&w.bytes).unwrap().unwrap();
+    let js = summary
+        .channels
+        .values()
+        .find(|c| c.topic == JOINT_STATE)
+        .unwrap()
+        .id;
+    let with_js: Vec<_> = summary
+        .chunk_indexes
+        .iter()
+        .filter(|c| c.message_index_offsets.contains_key(&js))
+        .collect();
+    assert!(with_js.len() > 1);
+    for c in with_js {
+        assert_eq!(c.message_index_offsets.len(), 1, "{c:?}");
+    }
+}
+
+#[test]
+fn a_file_with_messages_outside_chunks_still_reads_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("flat.mcap");
+    let mut g = Lcg(5);
+    let sent: Vec<JointStateMsg> = (0..50).map(|k| joint_state(k, 3, &mut g)).collect();
+    {
+        let f = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+        let mut w = mcap::WriteOptions::new()
+            .use_chunks(false)
+            .create(f)
+            .unwrap();
+        let s = w
+            .add_schema(
+                "collisense.JointState",
+                "jsonschema",
+                joint_state_schema().as_bytes(),
+            )
+            .unwrap();
+        let c = w
+            .add_channel(s, JOINT_STATE, "json", &Default::default())
+            .unwrap();
+        for (k, m) in sent.iter().enumerate() {
+            let h = mcap::records::MessageHeader {
+                channel_id: c,
+                sequence: k as u32,
+                log_time: m.timestamp.nanos(),
+                publish_time: m.timestamp.nanos(),
+            };
+            w.write_to_known_channel(&h, &serde_json::to_vec(m).unwrap())
+                .unwrap();
+        }
+        w.finish().unwrap();
+    }
+    assert_eq!(read(&path).unwrap().joint_states, sent);
+    assert_eq!(read_joint_states(&path).unwrap().joint_states, sent);
+    assert_eq!(streamed(&path).unwrap(), sent);
+}
+
+#[test]
+fn the_stream_names_a_bad_message_and_can_stop_early() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("back.mcap");
+    let mut rec = Recorder::create(&path, &names(2), &RecordOptions::default()).unwrap();
+    let mut g = Lcg(9);
+    for k in 0..5000 {
+        let mut m = joint_state(k, 2, &mut g);
+        if k == 4321 {
+            m.timestamp = Stamp::from_secs(0.1);
+            m.t = Some(0.1);
+        }
+        rec.joint_state(&m).unwrap();
+    }
+    rec.finish().unwrap();
+    let e = streamed(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("back.mcap")
+            && e.contains("/joint_state")
+            && e.contains("message 4321")
+            && e.contains("time goes back"),
+        "{e}"
+    );
+    let mut seen = 0;
+    let n = JointStateStream::open(&path)
+        .unwrap()
+        .for_each(|_, _| {
+            seen += 1;
+            seen < 100
+        })
+        .unwrap();
+    assert_eq!((n, seen), (100, 100));
+}

@@ -1,0 +1,240 @@
+//! Joint states streamed out of a recording in order, decoded ahead on the other cores.
+//!
+//! A replay through [`crate::read_joint_states`] first builds every sample in memory and only
+//! then runs the monitors. Streaming instead decodes chunk k + 1, k + 2, ... on worker threads
+//! while the caller runs its monitors on chunk k, so a replay costs about the slower of the
+//! two rather than their sum, in memory bounded by a few chunks.
+
+use std::path::Path;
+use std::sync::mpsc;
+
+use crate::JointStateMsg;
+use crate::chunk_reader::ChunkReader;
+use crate::{
+    Decoded, JOINT_STATE, Kind, LogError, Recording, RobotSource, SharedFile, decode, kind,
+    open_summary, read_joint_states,
+};
+
+/// Chunks a worker may decode ahead of the caller.
+const AHEAD: usize = 4;
+
+enum Source {
+    /// A finished file of ours: its joint-state chunks, read on demand.
+    Chunks {
+        file: SharedFile,
+        chunks: Vec<mcap::records::ChunkIndex>,
+        channel: u16,
+        expected: usize,
+    },
+    /// Anything else (a cut file, a ROS 2 file, no summary): read whole first.
+    Loaded(Vec<JointStateMsg>),
+}
+
+/// The joint states of a recording, to be taken in order with [`JointStateStream::for_each`].
+pub struct JointStateStream {
+    name: String,
+    /// Joint names, robot and `truncated` of the recording (no messages in it).
+    pub info: Recording,
+    /// How many joint states the recording holds.
+    pub len: usize,
+    source: Source,
+}
+
+impl JointStateStream {
+    /// Opens a recording for streaming: a finished collisense file through its summary,
+    /// anything [`read_joint_states`] reads by reading it whole.
+    pub fn open(path: &Path) -> Result<Self, LogError> {
+        let name = path.display().to_string();
+        if let Some(s) = Self::open_indexed(path, &name) {
+            return Ok(s);
+        }
+        let mut info = read_joint_states(path)?;
+        let states = std::mem::take(&mut info.joint_states);
+        Ok(JointStateStream {
+            name,
+            info,
+            len: states.len(),
+            source: Source::Loaded(states),
+        })
+    }
+
+    fn open_indexed(path: &Path, name: &str) -> Option<Self> {
+        let (file, summary) = open_summary(path)?;
+        let stats = summary.stats.as_ref()?;
+        let mut ours = summary.channels.values().filter(|c| c.topic == JOINT_STATE);
+        let ch = ours.next()?;
+        // Two /joint_state channels, or one of the wrong schema: the whole-file reader
+        // says what is wrong.
+        if ours.next().is_some() || kind(ch) != Ok(Kind::JointState) {
+            return None;
+        }
+        // Without message indexes (a writer may leave them out, or write no chunks at all)
+        // the chunks holding joint states are unknown. A writer that indexes gives every
+        // chunk with messages an index, so then a chunk without one holds none.
+        if !summary
+            .chunk_indexes
+            .iter()
+            .any(|c| !c.message_index_offsets.is_empty())
+        {
+            return None;
+        }
+        let mut chunks: Vec<_> = summary
+            .chunk_indexes
+            .iter()
+            .filter(|c| c.message_index_offsets.contains_key(&ch.id))
+            .cloned()
+            .collect();
+        chunks.sort_by_key(|c| c.chunk_start_offset);
+        let expected = usize::try_from(*stats.channel_message_counts.get(&ch.id)?).ok()?;
+        let mut info = Recording {
+            joint_names: ch
+                .metadata
+                .get("joint_names")
+                .and_then(|n| serde_json::from_str(n).ok())
+                .unwrap_or_default(),
+            ..Default::default()
+        };
+        if let (Some(n), Some(urdf)) =
+            (ch.metadata.get("robot_name"), ch.metadata.get("robot_urdf"))
+        {
+            info.robot = Some(RobotSource {
+                name: n.clone(),
+                urdf: urdf.clone(),
+                profile: ch.metadata.get("robot_profile").cloned(),
+            });
+        }
+        let schema = ch
+            .schema
+            .as_ref()
+            .map(|s| s.name.clone())
+            .unwrap_or_default();
+        info.channels.push((ch.topic.clone(), schema));
+        Some(JointStateStream {
+            name: name.to_owned(),
+            info,
+            len: expected,
+            source: Source::Chunks {
+                file,
+                chunks,
+                channel: ch.id,
+                expected,
+            },
+        })
+    }
+
+    /// Calls `each(index, state)` for every joint state in order. Stops at the first bad
+    /// message (its error names the channel and index) or when `each` returns `false`;
+    /// returns how many states `each` saw.
+    pub fn for_each(
+        self,
+        mut each: impl FnMut(usize, &JointStateMsg) -> bool,
+    ) -> Result<usize, LogError> {
+        let bad = |index: usize, message: String| LogError::Message {
+            file: self.name.clone(),
+            channel: JOINT_STATE.to_owned(),
+            index,
+            message,
+        };
+        let mut last: Option<f64> = None;
+        let mut index = 0;
+        // Checks time order, then hands the state on.
+        let mut take = |m: &JointStateMsg, index: usize| -> Result<bool, LogError> {
+            let t = m.time();
+            if let Some(p) = last {
+                if t < p {
+                    return Err(bad(
+                        index,
+                        format!("time goes back from {p:.6} s to {t:.6} s"),
+                    ));
+                }
+            }
+            last = Some(t);
+            Ok(each(index, m))
+        };
+        let (file, chunks, channel, expected) = match &self.source {
+            Source::Loaded(states) => {
+                // Already checked in order by the whole-file reader.
+                for (k, m) in states.iter().enumerate() {
+                    if !take(m, k)? {
+                        return Ok(k + 1);
+                    }
+                }
+                return Ok(states.len());
+            }
+            Source::Chunks {
+                file,
+                chunks,
+                channel,
+                expected,
+            } => (file, chunks, *channel, *expected),
+        };
+        let workers = std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .clamp(1, chunks.len().max(1));
+        let joint_state = Ok(Kind::JointState);
+        let chunk_error = |c: &mcap::records::ChunkIndex| LogError::Mcap {
+            file: self.name.clone(),
+            message: format!(
+                "the chunk at byte {} cannot be read (damaged or cut)",
+                c.chunk_start_offset
+            ),
+        };
+        std::thread::scope(|s| -> Result<usize, LogError> {
+            // Worker w decodes chunks w, w + workers, ...; the caller takes them in turn.
+            let mut queues = Vec::with_capacity(workers);
+            for w in 0..workers {
+                let (tx, rx) = mpsc::sync_channel::<Option<Vec<Decoded>>>(AHEAD);
+                queues.push(rx);
+                let joint_state = &joint_state;
+                s.spawn(move || {
+                    let mut reader = ChunkReader::new();
+                    let mut buf = Vec::new();
+                    for c in chunks.iter().skip(w).step_by(workers) {
+                        buf.resize(c.chunk_length as usize, 0);
+                        let mut batch = Vec::new();
+                        let ok = file.read_at(c.chunk_start_offset, &mut buf)
+                            && reader
+                                .messages(&buf, |id, data| {
+                                    if id == channel {
+                                        batch.push(decode(joint_state, data));
+                                    }
+                                })
+                                .is_some();
+                        // A send fails when the caller has stopped: stop too.
+                        if tx.send(ok.then_some(batch)).is_err() || !ok {
+                            return;
+                        }
+                    }
+                });
+            }
+            for (k, c) in chunks.iter().enumerate() {
+                let batch = queues[k % workers]
+                    .recv()
+                    .ok()
+                    .flatten()
+                    .ok_or_else(|| chunk_error(c))?;
+                for m in batch {
+                    let m = match m {
+                        Decoded::JointState(m) => m,
+                        Decoded::Bad(e) => return Err(bad(index, e)),
+                        _ => return Err(bad(index, "not a joint state".into())),
+                    };
+                    let go_on = take(&m, index)?;
+                    index += 1;
+                    if !go_on {
+                        return Ok(index);
+                    }
+                }
+            }
+            if index != expected {
+                return Err(LogError::Mcap {
+                    file: self.name.clone(),
+                    message: format!(
+                        "the summary counts {expected} messages on {JOINT_STATE} but its chunks hold {index}"
+                    ),
+                });
+            }
+            Ok(index)
+        })
+    }
+}
