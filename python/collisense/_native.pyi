@@ -485,5 +485,6 @@ def write_mcap(
     theta_dot: ArrayLike | None = None,
     residuals: dict[str, ArrayLike] | None = None,
     ros2: bool = False,
+    joint_states: Literal["json", "cdr"] = "json",
 ) -> None:
-    """Joint states (t (T,), q, qd (T, n), optional motor side and torques) and residuals {name: (T, n) or (T,)} to MCAP."""
+    """Joint states (t (T,), q, qd (T, n), optional motor side and torques) and residuals {name: (T, n) or (T,)} to MCAP; joint_states="cdr" writes them as collisense_msgs/msg/JointState (CDR)."""

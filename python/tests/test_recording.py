@@ -225,14 +225,24 @@ def _synthetic(n=7, T=500, seed=3):
     return t, q, qd, tau
 
 
-@pytest.mark.parametrize("ros2", [False, True])
-def test_write_read_round_trip_is_exact(tmp_path, ros2):
+@pytest.mark.parametrize("ros2,joint_states", [(False, "json"), (True, "json"), (False, "cdr")])
+def test_write_read_round_trip_is_exact(tmp_path, ros2, joint_states):
     t, q, qd, tau = _synthetic()
     names = [f"j{i}" for i in range(7)]
     mu = np.random.default_rng(1).normal(size=(len(t), 7))
     e = np.random.default_rng(2).normal(size=len(t))
     p = tmp_path / "w.mcap"
-    cs.write_mcap(p, names, t, q, qd, tau_j=tau, residuals={"mine": mu, "scalar": e}, ros2=ros2)
+    cs.write_mcap(
+        p,
+        names,
+        t,
+        q,
+        qd,
+        tau_j=tau,
+        residuals={"mine": mu, "scalar": e},
+        ros2=ros2,
+        joint_states=joint_states,
+    )
     r = cs.read_mcap(p)
     js = r["joint_state"]
     assert r["joint_names"] == names
@@ -256,6 +266,31 @@ def test_replay_of_written_file_equals_direct_run(tmp_path):
     direct = cs.MomentumObserver(m, 50.0, 1e-3).run(q, qd, tau, t=t)
     replayed = cs.replay(p, cs.MomentumObserver(m, 50.0, 1e-3))
     np.testing.assert_array_equal(direct, replayed)
+
+
+def test_cdr_joint_states_are_found_by_the_pypi_reader_and_replay_alike(tmp_path):
+    from mcap.reader import make_reader
+
+    m = cs.Model.from_urdf(PANDA)
+    t, q, qd, tau = _synthetic(n=m.dof)
+    for enc in ["json", "cdr"]:
+        cs.write_mcap(tmp_path / f"{enc}.mcap", m.joint_names, t, q, qd, tau_j=tau, joint_states=enc)
+    with open(tmp_path / "cdr.mcap", "rb") as f:
+        summary = make_reader(f).get_summary()
+    (ch,) = [c for c in summary.channels.values() if c.topic == "/joint_state"]
+    schema = summary.schemas[ch.schema_id]
+    assert (ch.message_encoding, schema.encoding, schema.name) == (
+        "cdr",
+        "ros2msg",
+        "collisense_msgs/msg/JointState",
+    )
+    assert b"float64[] tau_j" in schema.data
+    assert summary.statistics.channel_message_counts[ch.id] == len(t)
+    a = cs.replay(tmp_path / "json.mcap", cs.MomentumObserver(m, 50.0, 1e-3))
+    b = cs.replay(tmp_path / "cdr.mcap", cs.MomentumObserver(m, 50.0, 1e-3))
+    np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError, match="joint_states"):
+        cs.write_mcap(tmp_path / "x.mcap", m.joint_names, t, q, qd, joint_states="xml")
 
 
 def test_write_mcap_rejects_bad_input(tmp_path):

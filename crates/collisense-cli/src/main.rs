@@ -43,6 +43,24 @@ struct Cli {
     command: Command,
 }
 
+/// Encoding of the `/joint_state` channel.
+#[derive(Clone, Copy, ValueEnum)]
+enum JointStatesArg {
+    /// JSON (any tool reads it).
+    Json,
+    /// CDR as collisense_msgs/msg/JointState: half the size, the fastest replay.
+    Cdr,
+}
+
+impl JointStatesArg {
+    fn encoding(self) -> collisense_log::JointStateEncoding {
+        match self {
+            JointStatesArg::Json => collisense_log::JointStateEncoding::Json,
+            JointStatesArg::Cdr => collisense_log::JointStateEncoding::Cdr,
+        }
+    }
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum CompressionArg {
     Zstd,
@@ -74,6 +92,9 @@ enum Command {
         /// Chunk compression.
         #[arg(long, value_enum, default_value = "zstd")]
         compression: CompressionArg,
+        /// Encoding of the /joint_state channel.
+        #[arg(long, value_enum, default_value = "json")]
+        joint_states: JointStatesArg,
     },
     /// Runs monitors over a recording (ours, or any sensor_msgs/JointState MCAP).
     Replay {
@@ -94,6 +115,9 @@ enum Command {
         /// Output MCAP file with the monitor outputs.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Encoding of the /joint_state channel in --out.
+        #[arg(long, value_enum, default_value = "json")]
+        joint_states: JointStatesArg,
     },
     /// Thresholds mu_max + margin per joint from collision-free recordings.
     Calibrate {
@@ -369,6 +393,7 @@ fn simulate(
     out: &Path,
     ros2: bool,
     compression: CompressionArg,
+    joint_states: JointStatesArg,
 ) -> Result<serde_json::Value, Failure> {
     let (sc, robot, file) = load_scenario(scenario)?;
     let mut runner = Runner::new(&sc, robot.clone(), &file)?;
@@ -380,6 +405,7 @@ fn simulate(
         },
         ros2,
         robot: scenario_robot_source(scenario, &sc),
+        joint_state_encoding: joint_states.encoding(),
     };
     let mut rec = Recorder::create(out, &robot.joint_names, &options)?;
     let t0 = Instant::now();
@@ -513,6 +539,7 @@ fn replay(
     robot: Option<&Path>,
     profile: Option<&Path>,
     out: Option<&Path>,
+    joint_states: JointStatesArg,
 ) -> Result<serde_json::Value, Failure> {
     let t0 = Instant::now();
     let states = collisense_log::JointStateStream::open(input)?;
@@ -551,6 +578,7 @@ fn replay(
                     Some(u) => RobotSource::from_files(u, profile_for(u, profile).as_deref()),
                     None => rec.robot.clone(),
                 },
+                joint_state_encoding: joint_states.encoding(),
                 ..Default::default()
             },
         )?),
@@ -1032,7 +1060,8 @@ fn main() -> ExitCode {
             out,
             ros2,
             compression,
-        } => simulate(&ui, scenario, out, *ros2, *compression),
+            joint_states,
+        } => simulate(&ui, scenario, out, *ros2, *compression, *joint_states),
         Command::Replay {
             input,
             monitors,
@@ -1040,6 +1069,7 @@ fn main() -> ExitCode {
             robot,
             profile,
             out,
+            joint_states,
         } => replay(
             &ui,
             input,
@@ -1048,6 +1078,7 @@ fn main() -> ExitCode {
             robot.as_deref(),
             profile.as_deref(),
             out.as_deref(),
+            *joint_states,
         ),
         Command::Calibrate {
             inputs,

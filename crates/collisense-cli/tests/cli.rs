@@ -161,6 +161,46 @@ fn simulate_record_replay_round_trip_is_bit_identical() {
             assert_eq!(bits(&b), bits(&c), "{name}: replay without --robot differs");
         }
     }
+    // Joint states written as CDR (--joint-states cdr) replay to the same bits.
+    let cdr = dir.path().join("cdr.mcap");
+    let again = dir.path().join("again_cdr.mcap");
+    for (input, output, extra) in [
+        (&live, &cdr, vec!["--joint-states", "cdr"]),
+        (&cdr, &again, vec![]),
+    ] {
+        let out = bin()
+            .args(["--quiet", "replay"])
+            .arg(input)
+            .arg("--monitors")
+            .arg(&monitors)
+            .arg("--out")
+            .arg(output)
+            .args(extra)
+            .output()
+            .expect("run");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let c = collisense_log::read(&cdr).expect("cdr");
+    assert!(
+        c.channels
+            .iter()
+            .any(|(t, s)| t == "/joint_state" && s == "collisense_msgs/msg/JointState")
+    );
+    assert_eq!(c.joint_states, b.joint_states);
+    let d = collisense_log::read(&again).expect("again_cdr");
+    for name in ["momentum", "energy"] {
+        let bits = |m: &collisense_log::Recording| {
+            m.monitors[name]
+                .iter()
+                .flat_map(|o| o.residual.iter().map(|f| f.to_bits()))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&b), bits(&d), "{name}: replay of the CDR copy differs");
+    }
     // The ROS 2 JointState copy replays to the same residuals as our own channel (positions,
     // velocities and efforts are what it carries; tau_J is the effort).
     assert!(

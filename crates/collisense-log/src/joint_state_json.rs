@@ -107,8 +107,6 @@ impl<'a> Cursor<'a> {
 
     fn array(&mut self, out: &mut Vec<f64>) -> Option<()> {
         self.eat(b'[')?;
-        // One allocation for an arm's worth of joints.
-        out.reserve(8);
         if self.peek()? == b']' {
             self.i += 1;
             return Some(());
@@ -155,9 +153,31 @@ impl<'a> Cursor<'a> {
 }
 
 /// Parses one `collisense.JointState` message; `None` means "ask serde_json".
+#[cfg(test)]
 pub(crate) fn parse(data: &[u8]) -> Option<JointStateMsg> {
-    let mut c = Cursor { b: data, i: 0 };
     let mut m = JointStateMsg::default();
+    parse_into(data, &mut m).then_some(m)
+}
+
+/// [`parse`] into `m`, reusing its vectors; `false` means "ask serde_json" (`m` is then
+/// left half filled).
+pub(crate) fn parse_into(data: &[u8], m: &mut JointStateMsg) -> bool {
+    parse_fields(data, m).is_some()
+}
+
+fn parse_fields(data: &[u8], m: &mut JointStateMsg) -> Option<()> {
+    let mut c = Cursor { b: data, i: 0 };
+    m.t = None;
+    for v in [
+        &mut m.q,
+        &mut m.qd,
+        &mut m.theta,
+        &mut m.theta_dot,
+        &mut m.tau_m,
+        &mut m.tau_j,
+    ] {
+        v.clear();
+    }
     // Bit k: field k seen (timestamp, t, q, qd, theta, theta_dot, tau_m, tau_j).
     let mut seen = 0u8;
     c.eat(b'{')?;
@@ -210,7 +230,7 @@ pub(crate) fn parse(data: &[u8]) -> Option<JointStateMsg> {
     }
     c.ws();
     // Every field but `t` is required, and nothing may follow the object.
-    (seen | 2 == 0xff && c.i == data.len()).then_some(m)
+    (seen | 2 == 0xff && c.i == data.len()).then_some(())
 }
 
 #[cfg(test)]

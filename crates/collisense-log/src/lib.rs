@@ -89,11 +89,24 @@ pub enum Compression {
     None,
 }
 
+/// How `/joint_state` messages are encoded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum JointStateEncoding {
+    /// JSON with a JSON schema (default): readable by anything.
+    #[default]
+    Json,
+    /// CDR as `collisense_msgs/msg/JointState` with its `ros2msg` schema: half the size,
+    /// bit-exact without decimal conversion, and the fastest to replay.
+    Cdr,
+}
+
 /// Recording options.
 #[derive(Clone, Debug, Default)]
 pub struct RecordOptions {
     /// Chunk compression.
     pub compression: Compression,
+    /// Encoding of the `/joint_state` channel.
+    pub joint_state_encoding: JointStateEncoding,
     /// Also write ROS 2 CDR messages (`/joint_states` JointState, `/wrench/<monitor>` WrenchStamped).
     pub ros2: bool,
     /// The robot the recording is of, kept in the file so that replay needs no `--robot`.
@@ -140,6 +153,7 @@ pub struct Recorder<W: Write + Seek> {
     writer: mcap::Writer<W>,
     file: String,
     joint_state: u16,
+    joint_state_cdr: bool,
     ground_truth: u16,
     events: u16,
     monitors: HashMap<String, u16>,
@@ -209,31 +223,42 @@ impl<W: Write + Seek> Recorder<W> {
                 meta.insert("robot_profile".to_owned(), p.clone());
             }
         }
-        let mut add = |name: &str,
+        let (js_schema, js_encoding) = match options.joint_state_encoding {
+            JointStateEncoding::Json => (("collisense.JointState", "jsonschema"), "json"),
+            JointStateEncoding::Cdr => ((ros2::COLLISENSE_JOINT_STATE, "ros2msg"), "cdr"),
+        };
+        let js_text = match options.joint_state_encoding {
+            JointStateEncoding::Json => joint_state_schema(),
+            JointStateEncoding::Cdr => ros2::COLLISENSE_JOINT_STATE_SCHEMA.to_owned(),
+        };
+        let mut add = |(name, schema_encoding): (&str, &str),
                        schema: String,
                        topic: &str,
+                       encoding: &str,
                        meta: &BTreeMap<String, String>|
          -> Result<u16, LogError> {
             let s = writer
-                .add_schema(name, "jsonschema", schema.as_bytes())
+                .add_schema(name, schema_encoding, schema.as_bytes())
                 .map_err(|e| io(file, e))?;
             writer
-                .add_channel(s, topic, "json", meta)
+                .add_channel(s, topic, encoding, meta)
                 .map_err(|e| io(file, e))
         };
-        let joint_state = add(
-            "collisense.JointState",
-            joint_state_schema(),
-            JOINT_STATE,
-            &meta,
-        )?;
+        let joint_state = add(js_schema, js_text, JOINT_STATE, js_encoding, &meta)?;
         let ground_truth = add(
-            "collisense.GroundTruth",
+            ("collisense.GroundTruth", "jsonschema"),
             ground_truth_schema(),
             GROUND_TRUTH,
+            "json",
             &meta,
         )?;
-        let events = add("collisense.Event", event_schema(), EVENTS, &BTreeMap::new())?;
+        let events = add(
+            ("collisense.Event", "jsonschema"),
+            event_schema(),
+            EVENTS,
+            "json",
+            &BTreeMap::new(),
+        )?;
         let (ros2_joint_states, ros2_wrench_schema) = if options.ros2 {
             let js = writer
                 .add_schema(
@@ -264,6 +289,7 @@ impl<W: Write + Seek> Recorder<W> {
             writer,
             file: file.to_owned(),
             joint_state,
+            joint_state_cdr: options.joint_state_encoding == JointStateEncoding::Cdr,
             ground_truth,
             events,
             monitors: HashMap::new(),
@@ -349,7 +375,11 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// Writes a joint state.
     pub fn joint_state(&mut self, m: &JointStateMsg) -> Result<(), LogError> {
-        let data = serde_json::to_vec(m).map_err(|e| io(&self.file, e))?;
+        let data = if self.joint_state_cdr {
+            ros2::encode_collisense_joint_state(m)
+        } else {
+            serde_json::to_vec(m).map_err(|e| io(&self.file, e))?
+        };
         let header = self.header(self.joint_state, m.timestamp);
         self.pending_bytes += data.len();
         self.pending.push((header, data));
@@ -605,6 +635,7 @@ pub fn read_bytes_with(data: &[u8], file: &str, streams: Streams) -> Result<Reco
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) enum Kind {
     JointState,
+    JointStateCdr,
     GroundTruth,
     Event,
     Monitor(String),
@@ -621,7 +652,15 @@ pub(crate) fn kind(ch: &mcap::Channel) -> Result<Kind, String> {
             Err(format!("schema is \"{schema}\", expected \"{want}\""))
         }
     };
-    if ch.topic == JOINT_STATE {
+    if ch.topic == JOINT_STATE && schema == ros2::COLLISENSE_JOINT_STATE {
+        if ch.message_encoding != "cdr" {
+            return Err(format!(
+                "{schema} in encoding \"{}\": only cdr is read",
+                ch.message_encoding
+            ));
+        }
+        Ok(Kind::JointStateCdr)
+    } else if ch.topic == JOINT_STATE {
         expect("collisense.JointState", Kind::JointState)
     } else if ch.topic == GROUND_TRUTH {
         expect("collisense.GroundTruth", Kind::GroundTruth)
@@ -663,6 +702,26 @@ pub(crate) enum Decoded {
     Bad(String),
 }
 
+/// Decodes a joint state of either encoding into `m`, reusing its vectors.
+pub(crate) fn decode_joint_state_into(
+    kind: &Kind,
+    data: &[u8],
+    m: &mut JointStateMsg,
+) -> Result<(), String> {
+    match kind {
+        Kind::JointState => {
+            if !joint_state_json::parse_into(data, m) {
+                *m = serde_json::from_slice(data)
+                    .map_err(|e| format!("not a collisense.JointState: {e}"))?;
+            }
+            Ok(())
+        }
+        Kind::JointStateCdr => ros2::decode_collisense_joint_state_into(data, m)
+            .map_err(|e| format!("not a CDR {}: {e}", ros2::COLLISENSE_JOINT_STATE)),
+        _ => Err("not a joint state".into()),
+    }
+}
+
 pub(crate) fn decode(kind: &Result<Kind, String>, data: &[u8]) -> Decoded {
     fn json<T: serde::de::DeserializeOwned>(
         data: &[u8],
@@ -676,10 +735,13 @@ pub(crate) fn decode(kind: &Result<Kind, String>, data: &[u8]) -> Decoded {
     }
     match kind {
         Err(e) => Decoded::Bad(e.clone()),
-        Ok(Kind::JointState) => match joint_state_json::parse(data) {
-            Some(m) => Decoded::JointState(m),
-            None => json(data, "collisense.JointState", Decoded::JointState),
-        },
+        Ok(k @ (Kind::JointState | Kind::JointStateCdr)) => {
+            let mut m = JointStateMsg::default();
+            match decode_joint_state_into(k, data, &mut m) {
+                Ok(()) => Decoded::JointState(m),
+                Err(e) => Decoded::Bad(e),
+            }
+        }
         Ok(Kind::GroundTruth) => json(data, "collisense.GroundTruth", Decoded::GroundTruth),
         Ok(Kind::Event) => json(data, "collisense.Event", Decoded::Event),
         Ok(Kind::Monitor(_)) => json(data, "collisense.Monitor", Decoded::Monitor),

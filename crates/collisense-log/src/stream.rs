@@ -8,15 +8,60 @@
 use std::path::Path;
 use std::sync::mpsc;
 
-use crate::JointStateMsg;
 use crate::chunk_reader::ChunkReader;
 use crate::{
-    Decoded, JOINT_STATE, Kind, LogError, Recording, RobotSource, SharedFile, decode, kind,
+    JOINT_STATE, Kind, LogError, Recording, RobotSource, SharedFile, decode_joint_state_into, kind,
     open_summary, read_joint_states,
 };
+use crate::{JointStateMsg, Stamp};
 
 /// Chunks a worker may decode ahead of the caller.
 const AHEAD: usize = 4;
+
+/// A chunk's joint states, flat: the caller refills one message from it, so no sample costs
+/// an allocation (or a free on another thread than the one that allocated it).
+struct Batch {
+    /// Stamp, exact time and the six array lengths of each message.
+    heads: Vec<(Stamp, Option<f64>, [u32; 6])>,
+    /// Every message's q, qd, theta, theta_dot, tau_m, tau_j, one after the other.
+    values: Vec<f64>,
+    /// Why the message after the last one could not be decoded.
+    bad: Option<String>,
+}
+
+impl Batch {
+    fn with_capacity((heads, values): (usize, usize)) -> Self {
+        Batch {
+            heads: Vec::with_capacity(heads),
+            values: Vec::with_capacity(values),
+            bad: None,
+        }
+    }
+
+    fn push(&mut self, m: &JointStateMsg) {
+        let mut lens = [0u32; 6];
+        for (l, v) in lens
+            .iter_mut()
+            .zip([&m.q, &m.qd, &m.theta, &m.theta_dot, &m.tau_m, &m.tau_j])
+        {
+            *l = v.len() as u32;
+            self.values.extend_from_slice(v);
+        }
+        self.heads.push((m.timestamp, m.t, lens));
+    }
+}
+
+/// The six arrays of a joint state, in [`Batch`] order.
+fn fields(m: &mut JointStateMsg) -> [&mut Vec<f64>; 6] {
+    [
+        &mut m.q,
+        &mut m.qd,
+        &mut m.theta,
+        &mut m.theta_dot,
+        &mut m.tau_m,
+        &mut m.tau_j,
+    ]
+}
 
 enum Source {
     /// A finished file of ours: its joint-state chunks, read on demand.
@@ -24,6 +69,7 @@ enum Source {
         file: SharedFile,
         chunks: Vec<mcap::records::ChunkIndex>,
         channel: u16,
+        kind: Result<Kind, String>,
         expected: usize,
     },
     /// Anything else (a cut file, a ROS 2 file, no summary): read whole first.
@@ -65,7 +111,8 @@ impl JointStateStream {
         let ch = ours.next()?;
         // Two /joint_state channels, or one of the wrong schema: the whole-file reader
         // says what is wrong.
-        if ours.next().is_some() || kind(ch) != Ok(Kind::JointState) {
+        let k = kind(ch);
+        if ours.next().is_some() || !matches!(k, Ok(Kind::JointState | Kind::JointStateCdr)) {
             return None;
         }
         // Without message indexes (a writer may leave them out, or write no chunks at all)
@@ -117,6 +164,7 @@ impl JointStateStream {
                 file,
                 chunks,
                 channel: ch.id,
+                kind: k,
                 expected,
             },
         })
@@ -151,7 +199,7 @@ impl JointStateStream {
             last = Some(t);
             Ok(each(index, m))
         };
-        let (file, chunks, channel, expected) = match &self.source {
+        let (file, chunks, channel, joint_state, expected) = match &self.source {
             Source::Loaded(states) => {
                 // Already checked in order by the whole-file reader.
                 for (k, m) in states.iter().enumerate() {
@@ -165,13 +213,13 @@ impl JointStateStream {
                 file,
                 chunks,
                 channel,
+                kind,
                 expected,
-            } => (file, chunks, *channel, *expected),
+            } => (file, chunks, *channel, kind, *expected),
         };
         let workers = std::thread::available_parallelism()
             .map_or(1, |n| n.get())
             .clamp(1, chunks.len().max(1));
-        let joint_state = Ok(Kind::JointState);
         let chunk_error = |c: &mcap::records::ChunkIndex| LogError::Mcap {
             file: self.name.clone(),
             message: format!(
@@ -179,27 +227,37 @@ impl JointStateStream {
                 c.chunk_start_offset
             ),
         };
+        let Ok(joint_state) = joint_state else {
+            // A channel of the wrong schema was sent to the whole-file reader at open.
+            return Ok(0);
+        };
         std::thread::scope(|s| -> Result<usize, LogError> {
             // Worker w decodes chunks w, w + workers, ...; the caller takes them in turn.
             let mut queues = Vec::with_capacity(workers);
             for w in 0..workers {
-                let (tx, rx) = mpsc::sync_channel::<Option<Vec<Decoded>>>(AHEAD);
+                let (tx, rx) = mpsc::sync_channel::<Option<Batch>>(AHEAD);
                 queues.push(rx);
-                let joint_state = &joint_state;
                 s.spawn(move || {
                     let mut reader = ChunkReader::new();
                     let mut buf = Vec::new();
+                    let mut scratch = JointStateMsg::default();
+                    let mut size = (0, 0);
                     for c in chunks.iter().skip(w).step_by(workers) {
                         buf.resize(c.chunk_length as usize, 0);
-                        let mut batch = Vec::new();
+                        let mut batch = Batch::with_capacity(size);
                         let ok = file.read_at(c.chunk_start_offset, &mut buf)
                             && reader
                                 .messages(&buf, |id, data| {
-                                    if id == channel {
-                                        batch.push(decode(joint_state, data));
+                                    if id != channel || batch.bad.is_some() {
+                                        return;
+                                    }
+                                    match decode_joint_state_into(joint_state, data, &mut scratch) {
+                                        Ok(()) => batch.push(&scratch),
+                                        Err(e) => batch.bad = Some(e),
                                     }
                                 })
                                 .is_some();
+                        size = (batch.heads.len(), batch.values.len());
                         // A send fails when the caller has stopped: stop too.
                         if tx.send(ok.then_some(batch)).is_err() || !ok {
                             return;
@@ -207,23 +265,30 @@ impl JointStateStream {
                     }
                 });
             }
+            let mut m = JointStateMsg::default();
             for (k, c) in chunks.iter().enumerate() {
                 let batch = queues[k % workers]
                     .recv()
                     .ok()
                     .flatten()
                     .ok_or_else(|| chunk_error(c))?;
-                for m in batch {
-                    let m = match m {
-                        Decoded::JointState(m) => m,
-                        Decoded::Bad(e) => return Err(bad(index, e)),
-                        _ => return Err(bad(index, "not a joint state".into())),
-                    };
+                let mut at = 0;
+                for &(timestamp, t, lens) in &batch.heads {
+                    m.timestamp = timestamp;
+                    m.t = t;
+                    for (v, n) in fields(&mut m).into_iter().zip(lens) {
+                        v.clear();
+                        v.extend_from_slice(&batch.values[at..at + n as usize]);
+                        at += n as usize;
+                    }
                     let go_on = take(&m, index)?;
                     index += 1;
                     if !go_on {
                         return Ok(index);
                     }
+                }
+                if let Some(e) = batch.bad {
+                    return Err(bad(index, e));
                 }
             }
             if index != expected {

@@ -149,7 +149,11 @@ fn a_recorder_writes_to_any_seekable_writer() {
 #[test]
 fn every_message_kind_round_trips_exactly_under_every_compression() {
     for compression in [Compression::Zstd, Compression::Lz4, Compression::None] {
-        for ros2 in [false, true] {
+        for (ros2, joint_state_encoding) in [
+            (false, JointStateEncoding::Json),
+            (true, JointStateEncoding::Json),
+            (false, JointStateEncoding::Cdr),
+        ] {
             let w = write(
                 7,
                 300,
@@ -157,6 +161,7 @@ fn every_message_kind_round_trips_exactly_under_every_compression() {
                     compression,
                     ros2,
                     robot: None,
+                    joint_state_encoding,
                 },
             );
             let r = read_bytes(&w.bytes, "w.mcap").unwrap();
@@ -545,12 +550,19 @@ fn streamed(path: &std::path::Path) -> Result<Vec<JointStateMsg>, LogError> {
 
 #[test]
 fn the_indexed_the_linear_and_the_streamed_reading_agree() {
-    for compression in [Compression::Zstd, Compression::Lz4, Compression::None] {
+    for (compression, joint_state_encoding) in [
+        (Compression::Zstd, JointStateEncoding::Json),
+        (Compression::Lz4, JointStateEncoding::Json),
+        (Compression::None, JointStateEncoding::Json),
+        (Compression::Zstd, JointStateEncoding::Cdr),
+        (Compression::None, JointStateEncoding::Cdr),
+    ] {
         let w = write(
             7,
             3000,
             &RecordOptions {
                 compression,
+                joint_state_encoding,
                 ..Default::default()
             },
         );
@@ -682,4 +694,77 @@ fn the_stream_names_a_bad_message_and_can_stop_early() {
         })
         .unwrap();
     assert_eq!((n, seen), (100, 100));
+}
+
+#[test]
+fn cdr_joint_states_round_trip_bit_for_bit_and_bad_ones_are_named() {
+    let mut g = Lcg(77);
+    let mut m = joint_state(3, 7, &mut g);
+    m.q[2] = f64::NAN;
+    m.qd[0] = f64::INFINITY;
+    m.theta[1] = -0.0;
+    m.timestamp.sec = u32::MAX;
+    let bytes = ros2::encode_collisense_joint_state(&m);
+    let back = ros2::decode_collisense_joint_state(&bytes).unwrap();
+    let bits = |m: &JointStateMsg| {
+        [&m.q, &m.qd, &m.theta, &m.theta_dot, &m.tau_m, &m.tau_j]
+            .iter()
+            .flat_map(|v| v.iter().map(|x| x.to_bits()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(bits(&back), bits(&m));
+    assert_eq!((back.timestamp, back.t), (m.timestamp, m.t));
+    // Unknown exact time reads back as unknown.
+    m.t = None;
+    let back = ros2::decode_collisense_joint_state(&ros2::encode_collisense_joint_state(&m));
+    assert_eq!(back.unwrap().t, None);
+    // Every cut, and a trailing byte, is refused without a panic.
+    for k in 0..bytes.len() {
+        assert!(ros2::decode_collisense_joint_state(&bytes[..k]).is_err());
+    }
+    let mut long = bytes.clone();
+    long.push(0);
+    assert!(ros2::decode_collisense_joint_state(&long).is_err());
+    // A bad message in a file is named by channel and index.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cdr.mcap");
+    {
+        let f = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+        let mut w = mcap::Writer::new(f).unwrap();
+        let s = w
+            .add_schema(
+                ros2::COLLISENSE_JOINT_STATE,
+                "ros2msg",
+                ros2::COLLISENSE_JOINT_STATE_SCHEMA.as_bytes(),
+            )
+            .unwrap();
+        let c = w
+            .add_channel(s, JOINT_STATE, "cdr", &Default::default())
+            .unwrap();
+        for (k, data) in [bytes.clone(), bytes.clone(), bytes[..20].to_vec()]
+            .iter()
+            .enumerate()
+        {
+            let h = mcap::records::MessageHeader {
+                channel_id: c,
+                sequence: k as u32,
+                log_time: k as u64,
+                publish_time: k as u64,
+            };
+            w.write_to_known_channel(&h, data).unwrap();
+        }
+        w.finish().unwrap();
+    }
+    for e in [
+        read(&path).unwrap_err().to_string(),
+        streamed(&path).unwrap_err().to_string(),
+    ] {
+        assert!(
+            e.contains("cdr.mcap")
+                && e.contains("/joint_state")
+                && e.contains("message 2")
+                && e.contains("collisense_msgs/msg/JointState"),
+            "{e}"
+        );
+    }
 }

@@ -142,9 +142,10 @@ pub fn read_mcap<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyD
 
 /// Writes joint states (t (T,), q, qd (T, n), optional theta, theta_dot, tau_m, tau_j) and
 /// optional residuals {name: (T, n) or (T,)} to an MCAP file that `collisense replay`,
-/// `read_mcap` and Foxglove read.
+/// `read_mcap` and Foxglove read. `joint_states` is the `/joint_state` encoding: "json"
+/// (default) or "cdr" (collisense_msgs/msg/JointState: half the size, the fastest replay).
 #[pyfunction]
-#[pyo3(signature = (path, joint_names, t, q, qd, tau_m=None, tau_j=None, theta=None, theta_dot=None, residuals=None, ros2=false))]
+#[pyo3(signature = (path, joint_names, t, q, qd, tau_m=None, tau_j=None, theta=None, theta_dot=None, residuals=None, ros2=false, joint_states="json"))]
 #[allow(clippy::too_many_arguments)]
 pub fn write_mcap(
     py: Python<'_>,
@@ -159,7 +160,17 @@ pub fn write_mcap(
     theta_dot: Option<&Bound<'_, PyAny>>,
     residuals: Option<&Bound<'_, PyDict>>,
     ros2: bool,
+    joint_states: &str,
 ) -> PyResult<()> {
+    let joint_state_encoding = match joint_states {
+        "json" => collisense_log::JointStateEncoding::Json,
+        "cdr" => collisense_log::JointStateEncoding::Cdr,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "joint_states: \"json\" or \"cdr\", got {other:?}"
+            )));
+        }
+    };
     let n = joint_names.len();
     if n == 0 {
         return Err(PyValueError::new_err("joint_names: at least one joint"));
@@ -231,6 +242,7 @@ pub fn write_mcap(
             &joint_names,
             &RecordOptions {
                 ros2,
+                joint_state_encoding,
                 ..Default::default()
             },
         )
