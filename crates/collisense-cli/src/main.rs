@@ -496,8 +496,8 @@ fn replay_robot(
 }
 
 /// Runs `monitors` over every joint state of `states` as they are decoded; calls `each` with
-/// every output (sample index, the joint state, monitor index, output). Returns how many
-/// samples the monitors refused.
+/// every output (sample index, the joint state, monitor index, output), which returns whether
+/// to go on. Returns how many samples the monitors refused.
 fn replay_into(
     robot: &Robot<N>,
     states: collisense_log::JointStateStream,
@@ -508,7 +508,7 @@ fn replay_into(
         &collisense_log::JointStateMsg,
         usize,
         &collisense_model::monitors::MonitorOutput<N>,
-    ),
+    ) -> bool,
 ) -> Result<usize, Failure> {
     let n = robot.model.dof();
     let mut ws = collisense_core::Workspace::<N>::new();
@@ -516,16 +516,17 @@ fn replay_into(
     let mut refused = 0;
     states.for_each(|k, m| {
         let s = record::from_message(m, n);
+        let mut go_on = true;
         for (i, mon) in monitors.iter_mut().enumerate() {
             match mon.step(robot, &mut ws, &s, &surfaces) {
-                Ok(o) => each(k, m, i, &o),
+                Ok(o) => go_on &= each(k, m, i, &o),
                 Err(_) => refused += 1,
             }
         }
         if k % 1000 == 0 {
             bar.set_position(k as u64);
         }
-        true
+        go_on
     })?;
     Ok(refused)
 }
@@ -608,10 +609,19 @@ fn replay(
                 error.get_or_insert(e.to_string());
             }
         }
-    })?;
+        error.is_none()
+    });
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
     let setup_s = t_monitors.duration_since(t0).as_secs_f64();
+    if refused.is_err() || error.is_some() {
+        // A replay that stopped half way leaves no file that looks finished.
+        drop(writer.take());
+        if let Some(o) = out {
+            let _ = std::fs::remove_file(o);
+        }
+    }
+    let refused = refused?;
     if let Some(e) = error {
         return Err(runtime(e));
     }
@@ -700,6 +710,7 @@ fn calibrate(
                         *a = a.max(o.mu[j].abs());
                     }
                     samples += 1;
+                    true
                 })?;
                 bar.finish_and_clear();
             }

@@ -39,6 +39,10 @@ impl ChunkReader {
             _ => return None,
         };
         let size = usize::try_from(header.uncompressed_size).ok()?;
+        // The size comes from the file: memory is reserved from it only up to 64 MiB (chunks
+        // are far smaller: 256 KiB here, about 1 MiB elsewhere); a bigger chunk decompresses
+        // as a stream, growing with what it really holds.
+        let bulk = size <= 64 << 20;
         let records: &[u8] = match header.compression.as_str() {
             "" => &data,
             "zstd" => {
@@ -47,18 +51,30 @@ impl ChunkReader {
                     None => self.zstd.insert(zstd::bulk::Decompressor::new().ok()?),
                 };
                 self.out.clear();
-                self.out.reserve(size);
-                if z.decompress_to_buffer(&data[..], &mut self.out).ok()? != size {
-                    return None;
+                if bulk {
+                    self.out.reserve(size);
+                    if z.decompress_to_buffer(&data[..], &mut self.out).ok()? != size {
+                        return None;
+                    }
+                } else {
+                    use std::io::Read;
+                    zstd::stream::read::Decoder::new(&data[..])
+                        .ok()?
+                        .take(size as u64 + 1)
+                        .read_to_end(&mut self.out)
+                        .ok()?;
                 }
                 &self.out
             }
             "lz4" => {
                 use std::io::Read;
                 self.out.clear();
-                self.out.reserve(size);
+                if bulk {
+                    self.out.reserve(size);
+                }
                 lz4::Decoder::new(&data[..])
                     .ok()?
+                    .take(size as u64 + 1)
                     .read_to_end(&mut self.out)
                     .ok()?;
                 &self.out

@@ -159,7 +159,7 @@ pub(crate) fn parse(data: &[u8]) -> Option<JointStateMsg> {
     parse_into(data, &mut m).then_some(m)
 }
 
-/// [`parse`] into `m`, reusing its vectors; `false` means "ask serde_json" (`m` is then
+/// One `collisense.JointState` message into `m`, reusing its vectors; `false` means "ask serde_json" (`m` is then
 /// left half filled).
 pub(crate) fn parse_into(data: &[u8], m: &mut JointStateMsg) -> bool {
     parse_fields(data, m).is_some()

@@ -338,13 +338,13 @@ impl<W: Write + Seek> Recorder<W> {
         }
         // Close the chunk of other messages, write the joint states, close their chunk.
         self.writer.flush().map_err(|e| io(&self.file, e))?;
-        for (header, data) in &self.pending {
+        // Taken first: after a failed write nothing is written twice.
+        self.pending_bytes = 0;
+        for (header, data) in std::mem::take(&mut self.pending) {
             self.writer
-                .write_to_known_channel(header, data)
+                .write_to_known_channel(&header, &data)
                 .map_err(|e| io(&self.file, e))?;
         }
-        self.pending.clear();
-        self.pending_bytes = 0;
         self.writer.flush().map_err(|e| io(&self.file, e))
     }
 
@@ -522,24 +522,56 @@ fn read_path(path: &Path, streams: Streams) -> Result<Recording, LogError> {
     read_bytes_with(&data, &file, streams)
 }
 
-/// Reads `len` bytes at `offset` of a file shared by the reading threads.
-pub(crate) struct SharedFile(File);
+/// A recording on disk that several reading threads read at offsets.
+pub(crate) struct SharedFile {
+    #[cfg(unix)]
+    file: File,
+    // Elsewhere a duplicated handle shares its cursor: one seek-and-read at a time.
+    #[cfg(not(unix))]
+    file: std::sync::Mutex<File>,
+    len: u64,
+}
 
 impl SharedFile {
+    fn new(file: File, len: u64) -> Self {
+        SharedFile {
+            #[cfg(unix)]
+            file,
+            #[cfg(not(unix))]
+            file: std::sync::Mutex::new(file),
+            len,
+        }
+    }
+
+    /// Fills `buf` from `offset`; `false` if that is not all inside the file.
     #[cfg(unix)]
     pub(crate) fn read_at(&self, offset: u64, buf: &mut [u8]) -> bool {
         use std::os::unix::fs::FileExt;
-        self.0.read_exact_at(buf, offset).is_ok()
+        offset.saturating_add(buf.len() as u64) <= self.len
+            && self.file.read_exact_at(buf, offset).is_ok()
     }
 
+    /// Fills `buf` from `offset`; `false` if that is not all inside the file.
     #[cfg(not(unix))]
     pub(crate) fn read_at(&self, offset: u64, buf: &mut [u8]) -> bool {
         use std::io::{Read, SeekFrom};
-        // One handle per call: no shared cursor between threads.
-        let Ok(mut f) = self.0.try_clone() else {
+        if offset.saturating_add(buf.len() as u64) > self.len {
+            return false;
+        }
+        let Ok(mut f) = self.file.lock() else {
             return false;
         };
         f.seek(SeekFrom::Start(offset)).is_ok() && f.read_exact(buf).is_ok()
+    }
+
+    /// A chunk record's bytes into `buf`; `false` (and nothing allocated) if the index points
+    /// outside the file.
+    pub(crate) fn read_chunk(&self, c: &mcap::records::ChunkIndex, buf: &mut Vec<u8>) -> bool {
+        if c.chunk_start_offset.saturating_add(c.chunk_length) > self.len {
+            return false;
+        }
+        buf.resize(c.chunk_length as usize, 0);
+        self.read_at(c.chunk_start_offset, buf)
     }
 }
 
@@ -553,7 +585,7 @@ pub(crate) fn open_summary(path: &Path) -> Option<(SharedFile, mcap::Summary)> {
     if len < 2 * MAGIC.len() as u64 {
         return None;
     }
-    let shared = SharedFile(f.try_clone().ok()?);
+    let shared = SharedFile::new(f.try_clone().ok()?, len);
     let mut head = [0u8; 8];
     let mut tail = [0u8; 8];
     if !shared.read_at(0, &mut head) || !shared.read_at(len - 8, &mut tail) {
@@ -585,10 +617,7 @@ fn read_file_indexed(
     streams: Streams,
 ) -> Option<Result<Recording, LogError>> {
     let (shared, summary) = open_summary(path)?;
-    read_indexed(&summary, file, streams, &|c, buf| {
-        buf.resize(c.chunk_length as usize, 0);
-        shared.read_at(c.chunk_start_offset, buf)
-    })
+    read_indexed(&summary, file, streams, &|c, buf| shared.read_chunk(c, buf))
 }
 
 /// [`read_bytes`] decoding only `streams`.
@@ -896,10 +925,18 @@ fn read_indexed(
     let ids: Vec<u16> = match streams {
         Streams::All => summary.channels.keys().copied().collect(),
         Streams::JointStates => {
+            // An empty /joint_state channel leaves the ROS 2 states to stand in, as in the
+            // linear reading.
             let ours: Vec<u16> = summary
                 .channels
                 .values()
                 .filter(|c| c.topic == JOINT_STATE)
+                .filter(|c| {
+                    stats
+                        .channel_message_counts
+                        .get(&c.id)
+                        .is_some_and(|&n| n > 0)
+                })
                 .map(|c| c.id)
                 .collect();
             if ours.is_empty() {
@@ -931,13 +968,15 @@ fn read_indexed(
     chunks.sort_by_key(|c| c.chunk_start_offset);
     // Contiguous runs of chunks of about equal uncompressed size, one per core.
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let total: u64 = chunks.iter().map(|c| c.uncompressed_size).sum();
+    let total = chunks
+        .iter()
+        .fold(0u64, |a, c| a.saturating_add(c.uncompressed_size));
     let per = total / cores.max(1) as u64 + 1;
     let mut runs: Vec<&[&mcap::records::ChunkIndex]> = Vec::new();
-    let (mut start, mut acc) = (0, 0);
+    let (mut start, mut acc) = (0, 0u64);
     for (k, c) in chunks.iter().enumerate() {
-        acc += c.uncompressed_size;
-        if acc >= per || k + 1 == chunks.len() {
+        acc = acc.saturating_add(c.uncompressed_size);
+        if (acc >= per && runs.len() + 1 < cores) || k + 1 == chunks.len() {
             runs.push(&chunks[start..=k]);
             start = k + 1;
             acc = 0;

@@ -69,7 +69,7 @@ enum Source {
         file: SharedFile,
         chunks: Vec<mcap::records::ChunkIndex>,
         channel: u16,
-        kind: Result<Kind, String>,
+        kind: Kind,
         expected: usize,
     },
     /// Anything else (a cut file, a ROS 2 file, no summary): read whole first.
@@ -81,7 +81,8 @@ pub struct JointStateStream {
     name: String,
     /// Joint names, robot and `truncated` of the recording (no messages in it).
     pub info: Recording,
-    /// How many joint states the recording holds.
+    /// How many joint states the recording holds (for a finished file, as its summary and
+    /// message indexes count them).
     pub len: usize,
     source: Source,
 }
@@ -111,20 +112,13 @@ impl JointStateStream {
         let ch = ours.next()?;
         // Two /joint_state channels, or one of the wrong schema: the whole-file reader
         // says what is wrong.
-        let k = kind(ch);
-        if ours.next().is_some() || !matches!(k, Ok(Kind::JointState | Kind::JointStateCdr)) {
-            return None;
-        }
-        // Without message indexes (a writer may leave them out, or write no chunks at all)
-        // the chunks holding joint states are unknown. A writer that indexes gives every
-        // chunk with messages an index, so then a chunk without one holds none.
-        if !summary
-            .chunk_indexes
-            .iter()
-            .any(|c| !c.message_index_offsets.is_empty())
-        {
-            return None;
-        }
+        let k = match kind(ch) {
+            Ok(k @ (Kind::JointState | Kind::JointStateCdr)) if ours.next().is_none() => k,
+            _ => return None,
+        };
+        // The chunks holding joint states, by their message indexes. Their counts must add up
+        // to the summary's before anything is handed out; a file where they do not (no
+        // indexes, messages outside chunks) is read whole instead.
         let mut chunks: Vec<_> = summary
             .chunk_indexes
             .iter()
@@ -133,6 +127,23 @@ impl JointStateStream {
             .collect();
         chunks.sort_by_key(|c| c.chunk_start_offset);
         let expected = usize::try_from(*stats.channel_message_counts.get(&ch.id)?).ok()?;
+        let mut indexed = 0u64;
+        for c in &chunks {
+            // Message index record: opcode, u64 length, channel id u16, then a u32 byte
+            // length of (log time, offset) pairs of 16 bytes each.
+            let mut head = [0u8; 15];
+            if !file.read_at(c.message_index_offsets[&ch.id], &mut head)
+                || head[0] != mcap::records::op::MESSAGE_INDEX
+                || u16::from_le_bytes([head[9], head[10]]) != ch.id
+            {
+                return None;
+            }
+            let bytes = u32::from_le_bytes([head[11], head[12], head[13], head[14]]);
+            indexed += u64::from(bytes / 16);
+        }
+        if indexed != expected as u64 {
+            return None;
+        }
         let mut info = Recording {
             joint_names: ch
                 .metadata
@@ -220,17 +231,6 @@ impl JointStateStream {
         let workers = std::thread::available_parallelism()
             .map_or(1, |n| n.get())
             .clamp(1, chunks.len().max(1));
-        let chunk_error = |c: &mcap::records::ChunkIndex| LogError::Mcap {
-            file: self.name.clone(),
-            message: format!(
-                "the chunk at byte {} cannot be read (damaged or cut)",
-                c.chunk_start_offset
-            ),
-        };
-        let Ok(joint_state) = joint_state else {
-            // A channel of the wrong schema was sent to the whole-file reader at open.
-            return Ok(0);
-        };
         std::thread::scope(|s| -> Result<usize, LogError> {
             // Worker w decodes chunks w, w + workers, ...; the caller takes them in turn.
             let mut queues = Vec::with_capacity(workers);
@@ -243,9 +243,8 @@ impl JointStateStream {
                     let mut scratch = JointStateMsg::default();
                     let mut size = (0, 0);
                     for c in chunks.iter().skip(w).step_by(workers) {
-                        buf.resize(c.chunk_length as usize, 0);
                         let mut batch = Batch::with_capacity(size);
-                        let ok = file.read_at(c.chunk_start_offset, &mut buf)
+                        let ok = file.read_chunk(c, &mut buf)
                             && reader
                                 .messages(&buf, |id, data| {
                                     if id != channel || batch.bad.is_some() {
@@ -267,11 +266,15 @@ impl JointStateStream {
             }
             let mut m = JointStateMsg::default();
             for (k, c) in chunks.iter().enumerate() {
-                let batch = queues[k % workers]
-                    .recv()
-                    .ok()
-                    .flatten()
-                    .ok_or_else(|| chunk_error(c))?;
+                let batch = queues[k % workers].recv().ok().flatten().ok_or_else(|| {
+                    bad(
+                        index,
+                        format!(
+                            "the chunk at byte {} holding it cannot be read (damaged or cut)",
+                            c.chunk_start_offset
+                        ),
+                    )
+                })?;
                 let mut at = 0;
                 for &(timestamp, t, lens) in &batch.heads {
                     m.timestamp = timestamp;

@@ -768,3 +768,53 @@ fn cdr_joint_states_round_trip_bit_for_bit_and_bad_ones_are_named() {
         );
     }
 }
+
+#[test]
+fn a_damaged_joint_state_chunk_is_an_error_naming_the_channel_never_a_panic() {
+    let w = write(7, 2000, &RecordOptions::default());
+    let summary = mcap::Summary::read(&w.bytes).unwrap().unwrap();
+    let js = summary
+        .channels
+        .values()
+        .find(|c| c.topic == JOINT_STATE)
+        .unwrap()
+        .id;
+    let mut chunks: Vec<_> = summary
+        .chunk_indexes
+        .iter()
+        .filter(|c| c.message_index_offsets.contains_key(&js))
+        .collect();
+    chunks.sort_by_key(|c| c.chunk_start_offset);
+    let c = chunks[chunks.len() / 2];
+    let dir = tempfile::tempdir().unwrap();
+    // Compressed bytes scrambled in the middle of a chunk, and the summary's chunk index
+    // claiming a chunk length far beyond the file.
+    let mut scrambled = w.bytes.clone();
+    let mid = (c.chunk_start_offset + c.chunk_length / 2) as usize;
+    for b in &mut scrambled[mid..mid + 64] {
+        *b ^= 0x5a;
+    }
+    let mut huge = w.bytes.clone();
+    let mut key = c.chunk_start_offset.to_le_bytes().to_vec();
+    key.extend_from_slice(&c.chunk_length.to_le_bytes());
+    let at = huge
+        .windows(16)
+        .rposition(|x| x == key.as_slice())
+        .expect("the chunk index record")
+        + 8;
+    huge[at..at + 8].copy_from_slice(&(u64::MAX / 2).to_le_bytes());
+    for (name, bytes) in [("scrambled.mcap", scrambled), ("huge.mcap", huge)] {
+        let path = dir.path().join(name);
+        std::fs::write(&path, &bytes).unwrap();
+        let whole = read_joint_states(&path);
+        let e = match streamed(&path) {
+            Ok(_) => panic!("{name}: streamed without an error"),
+            Err(e) => e.to_string(),
+        };
+        assert!(e.contains(name) && e.contains("/joint_state"), "{e}");
+        // The whole-file reader refuses it too, or keeps what comes before the damage.
+        if let Ok(r) = whole {
+            assert!(r.joint_states.len() < 2000 || r.joint_states == w.js);
+        }
+    }
+}
