@@ -131,43 +131,8 @@ fn simulate_record_replay_round_trip_is_bit_identical() {
     }
     // The README's command: no --robot, the recording carries its URDF and profile; the
     // residuals are the same bits, and the replayed file carries the robot on.
-    let stored = live.clone();
-    for (k, input) in [stored, replayed.clone()].into_iter().enumerate() {
-        let again = dir.path().join(format!("again{k}.mcap"));
-        let out = bin()
-            .args(["--quiet", "replay"])
-            .arg(&input)
-            .arg("--monitors")
-            .arg(&monitors)
-            .arg("--out")
-            .arg(&again)
-            .output()
-            .expect("run");
-        assert!(
-            out.status.success(),
-            "replay of {} without --robot: {}",
-            input.display(),
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let c = collisense_log::read(&again).expect("again");
-        assert!(c.robot.as_ref().is_some_and(|r| r.urdf.contains("<robot")));
-        for name in ["momentum", "energy"] {
-            let bits = |m: &collisense_log::Recording| {
-                m.monitors[name]
-                    .iter()
-                    .flat_map(|o| o.residual.iter().map(|f| f.to_bits()))
-                    .collect::<Vec<_>>()
-            };
-            assert_eq!(bits(&b), bits(&c), "{name}: replay without --robot differs");
-        }
-    }
-    // Joint states written as CDR (--joint-states cdr) replay to the same bits.
-    let cdr = dir.path().join("cdr.mcap");
-    let again = dir.path().join("again_cdr.mcap");
-    for (input, output, extra) in [
-        (&live, &cdr, vec!["--joint-states", "cdr"]),
-        (&cdr, &again, vec![]),
-    ] {
+    // `replay input --monitors ... --out output extra...` without --robot, which must succeed.
+    let replay_to = |input: &Path, output: &Path, extra: &[&str]| {
         let out = bin()
             .args(["--quiet", "replay"])
             .arg(input)
@@ -180,10 +145,35 @@ fn simulate_record_replay_round_trip_is_bit_identical() {
             .expect("run");
         assert!(
             out.status.success(),
-            "{}",
+            "replay of {} without --robot: {}",
+            input.display(),
             String::from_utf8_lossy(&out.stderr)
         );
+    };
+    let residual_bits = |m: &collisense_log::Recording, name: &str| {
+        m.monitors[name]
+            .iter()
+            .flat_map(|o| o.residual.iter().map(|f| f.to_bits()))
+            .collect::<Vec<_>>()
+    };
+    for (k, input) in [&live, &replayed].into_iter().enumerate() {
+        let again = dir.path().join(format!("again{k}.mcap"));
+        replay_to(input, &again, &[]);
+        let c = collisense_log::read(&again).expect("again");
+        assert!(c.robot.as_ref().is_some_and(|r| r.urdf.contains("<robot")));
+        for name in ["momentum", "energy"] {
+            assert_eq!(
+                residual_bits(&b, name),
+                residual_bits(&c, name),
+                "{name}: replay without --robot differs"
+            );
+        }
     }
+    // Joint states written as CDR (--joint-states cdr) replay to the same bits.
+    let cdr = dir.path().join("cdr.mcap");
+    let again = dir.path().join("again_cdr.mcap");
+    replay_to(&live, &cdr, &["--joint-states", "cdr"]);
+    replay_to(&cdr, &again, &[]);
     let c = collisense_log::read(&cdr).expect("cdr");
     assert!(
         c.channels
@@ -193,13 +183,11 @@ fn simulate_record_replay_round_trip_is_bit_identical() {
     assert_eq!(c.joint_states, b.joint_states);
     let d = collisense_log::read(&again).expect("again_cdr");
     for name in ["momentum", "energy"] {
-        let bits = |m: &collisense_log::Recording| {
-            m.monitors[name]
-                .iter()
-                .flat_map(|o| o.residual.iter().map(|f| f.to_bits()))
-                .collect::<Vec<_>>()
-        };
-        assert_eq!(bits(&b), bits(&d), "{name}: replay of the CDR copy differs");
+        assert_eq!(
+            residual_bits(&b, name),
+            residual_bits(&d, name),
+            "{name}: replay of the CDR copy differs"
+        );
     }
     // The ROS 2 JointState copy replays to the same residuals as our own channel (positions,
     // velocities and efforts are what it carries; tau_J is the effort).

@@ -168,14 +168,7 @@ pub(crate) fn parse_into(data: &[u8], m: &mut JointStateMsg) -> bool {
 fn parse_fields(data: &[u8], m: &mut JointStateMsg) -> Option<()> {
     let mut c = Cursor { b: data, i: 0 };
     m.t = None;
-    for v in [
-        &mut m.q,
-        &mut m.qd,
-        &mut m.theta,
-        &mut m.theta_dot,
-        &mut m.tau_m,
-        &mut m.tau_j,
-    ] {
+    for v in m.arrays_mut() {
         v.clear();
     }
     // Bit k: field k seen (timestamp, t, q, qd, theta, theta_dot, tau_m, tau_j).
@@ -252,7 +245,7 @@ mod tests {
             let fast = parse(s.as_bytes()).unwrap_or_else(|| panic!("declined {s}"));
             let slow = serde(s).expect("serde");
             let bits = |m: &JointStateMsg| {
-                [&m.q, &m.qd, &m.theta, &m.theta_dot, &m.tau_m, &m.tau_j]
+                m.arrays()
                     .iter()
                     .flat_map(|v| v.iter().map(|x| x.to_bits()))
                     .collect::<Vec<_>>()

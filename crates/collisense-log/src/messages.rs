@@ -64,6 +64,30 @@ pub struct Stamp {
 }
 
 impl JointStateMsg {
+    /// The six arrays (q, qd, theta, theta_dot, tau_m, tau_j), in message order.
+    pub fn arrays(&self) -> [&Vec<f64>; 6] {
+        [
+            &self.q,
+            &self.qd,
+            &self.theta,
+            &self.theta_dot,
+            &self.tau_m,
+            &self.tau_j,
+        ]
+    }
+
+    /// [`JointStateMsg::arrays`], to fill in place.
+    pub fn arrays_mut(&mut self) -> [&mut Vec<f64>; 6] {
+        [
+            &mut self.q,
+            &mut self.qd,
+            &mut self.theta,
+            &mut self.theta_dot,
+            &mut self.tau_m,
+            &mut self.tau_j,
+        ]
+    }
+
     /// The sample time [s]: the exact one when recorded, else the stamp.
     pub fn time(&self) -> f64 {
         self.t.unwrap_or_else(|| self.timestamp.secs())

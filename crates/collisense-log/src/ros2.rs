@@ -203,7 +203,7 @@ pub fn encode_collisense_joint_state(m: &crate::JointStateMsg) -> Vec<u8> {
     o.i32(m.timestamp.sec as i32);
     o.u32(m.timestamp.nsec);
     o.f64(m.t.unwrap_or(f64::NAN));
-    for v in [&m.q, &m.qd, &m.theta, &m.theta_dot, &m.tau_m, &m.tau_j] {
+    for v in m.arrays() {
         o.f64s(v);
     }
     o.buf
@@ -230,14 +230,7 @@ pub fn decode_collisense_joint_state_into(
     let t = i.f64()?;
     m.timestamp = crate::Stamp { sec, nsec };
     m.t = (!t.is_nan()).then_some(t);
-    for v in [
-        &mut m.q,
-        &mut m.qd,
-        &mut m.theta,
-        &mut m.theta_dot,
-        &mut m.tau_m,
-        &mut m.tau_j,
-    ] {
+    for v in m.arrays_mut() {
         i.f64s_into(v)?;
     }
     if i.pos != buf.len() {

@@ -40,27 +40,12 @@ impl Batch {
 
     fn push(&mut self, m: &JointStateMsg) {
         let mut lens = [0u32; 6];
-        for (l, v) in lens
-            .iter_mut()
-            .zip([&m.q, &m.qd, &m.theta, &m.theta_dot, &m.tau_m, &m.tau_j])
-        {
+        for (l, v) in lens.iter_mut().zip(m.arrays()) {
             *l = v.len() as u32;
             self.values.extend_from_slice(v);
         }
         self.heads.push((m.timestamp, m.t, lens));
     }
-}
-
-/// The six arrays of a joint state, in [`Batch`] order.
-fn fields(m: &mut JointStateMsg) -> [&mut Vec<f64>; 6] {
-    [
-        &mut m.q,
-        &mut m.qd,
-        &mut m.theta,
-        &mut m.theta_dot,
-        &mut m.tau_m,
-        &mut m.tau_j,
-    ]
 }
 
 enum Source {
@@ -279,7 +264,7 @@ impl JointStateStream {
                 for &(timestamp, t, lens) in &batch.heads {
                     m.timestamp = timestamp;
                     m.t = t;
-                    for (v, n) in fields(&mut m).into_iter().zip(lens) {
+                    for (v, n) in m.arrays_mut().into_iter().zip(lens) {
                         v.clear();
                         v.extend_from_slice(&batch.values[at..at + n as usize]);
                         at += n as usize;

@@ -132,6 +132,34 @@ fn write(n: usize, samples: usize, options: &RecordOptions) -> Written {
     }
 }
 
+/// A file from another writer: one channel `topic` of schema `(name, encoding, text)` and
+/// message encoding `encoding`, holding `messages` as `(log time [ns], data)`.
+fn foreign_file(
+    path: &std::path::Path,
+    options: mcap::WriteOptions,
+    topic: &str,
+    (name, schema_encoding, text): (&str, &str, &[u8]),
+    encoding: &str,
+    messages: &[(u64, Vec<u8>)],
+) {
+    let f = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let mut w = options.create(f).unwrap();
+    let s = w.add_schema(name, schema_encoding, text).unwrap();
+    let c = w
+        .add_channel(s, topic, encoding, &Default::default())
+        .unwrap();
+    for (k, (t, data)) in messages.iter().enumerate() {
+        let h = mcap::records::MessageHeader {
+            channel_id: c,
+            sequence: k as u32,
+            log_time: *t,
+            publish_time: *t,
+        };
+        w.write_to_known_channel(&h, data).unwrap();
+    }
+    w.finish().unwrap();
+}
+
 #[test]
 fn a_recorder_writes_to_any_seekable_writer() {
     let mut g = Lcg(1);
@@ -434,40 +462,25 @@ fn errors_name_the_file_the_channel_and_the_index() {
 
     // a message that is not what its channel says
     let path = dir.path().join("schema.mcap");
-    {
-        let f = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
-        let mut w = mcap::Writer::new(f).unwrap();
-        let s = w
-            .add_schema(
-                "collisense.JointState",
-                "jsonschema",
-                joint_state_schema().as_bytes(),
-            )
-            .unwrap();
-        let c = w
-            .add_channel(s, JOINT_STATE, "json", &Default::default())
-            .unwrap();
-        let h = |seq| mcap::records::MessageHeader {
-            channel_id: c,
-            sequence: seq,
-            log_time: seq as u64,
-            publish_time: seq as u64,
-        };
-        let good = serde_json::to_vec(&JointStateMsg {
-            q: vec![0.0],
-            qd: vec![0.0],
-            theta: vec![0.0],
-            theta_dot: vec![0.0],
-            tau_m: vec![0.0],
-            tau_j: vec![0.0],
-            ..Default::default()
-        })
-        .unwrap();
-        w.write_to_known_channel(&h(0), &good).unwrap();
-        w.write_to_known_channel(&h(1), b"{\"q\": \"not numbers\"}")
-            .unwrap();
-        w.finish().unwrap();
-    }
+    let good = serde_json::to_vec(&JointStateMsg {
+        q: vec![0.0],
+        qd: vec![0.0],
+        theta: vec![0.0],
+        theta_dot: vec![0.0],
+        tau_m: vec![0.0],
+        tau_j: vec![0.0],
+        ..Default::default()
+    })
+    .unwrap();
+    let schema = joint_state_schema();
+    foreign_file(
+        &path,
+        mcap::WriteOptions::new(),
+        JOINT_STATE,
+        ("collisense.JointState", "jsonschema", schema.as_bytes()),
+        "json",
+        &[(0, good), (1, b"{\"q\": \"not numbers\"}".to_vec())],
+    );
     let e = read(&path).unwrap_err().to_string();
     assert!(
         e.contains("schema.mcap") && e.contains("/joint_state") && e.contains("message 1"),
@@ -489,30 +502,25 @@ fn a_ros2_only_file_reads_as_joint_states_and_mismatched_counts_are_named() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bag.mcap");
     let write_bag = |rows: &[(f64, Vec<f64>)], n_names: usize| {
-        let f = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
-        let mut w = mcap::Writer::new(f).unwrap();
-        let s = w
-            .add_schema(
+        let messages: Vec<(u64, Vec<u8>)> = rows
+            .iter()
+            .map(|(t, q)| {
+                let ns = (t * 1e9).round() as u64;
+                (ns, encode_joint_state(*t, &names(n_names), q, q, q))
+            })
+            .collect();
+        foreign_file(
+            &path,
+            mcap::WriteOptions::new(),
+            "/robot/joint_states",
+            (
                 "sensor_msgs/msg/JointState",
                 "ros2msg",
                 ros2::JOINT_STATE_SCHEMA.as_bytes(),
-            )
-            .unwrap();
-        let c = w
-            .add_channel(s, "/robot/joint_states", "cdr", &Default::default())
-            .unwrap();
-        for (k, (t, q)) in rows.iter().enumerate() {
-            let ns = (t * 1e9).round() as u64;
-            let h = mcap::records::MessageHeader {
-                channel_id: c,
-                sequence: k as u32,
-                log_time: ns,
-                publish_time: ns,
-            };
-            w.write_to_known_channel(&h, &encode_joint_state(*t, &names(n_names), q, q, q))
-                .unwrap();
-        }
-        w.finish().unwrap();
+            ),
+            "cdr",
+            &messages,
+        );
     };
     let rows: Vec<(f64, Vec<f64>)> = (0..100)
         .map(|k| (10.0 + k as f64 * 1e-3, vec![k as f64 * 0.01; 3]))
@@ -602,24 +610,32 @@ fn the_indexed_the_linear_and_the_streamed_reading_agree() {
     }
 }
 
-#[test]
-fn joint_states_sit_in_chunks_of_their_own() {
-    let w = write(7, 2000, &RecordOptions::default());
-    let summary = mcap::Summary::read(&w.bytes).unwrap().unwrap();
+/// The `/joint_state` channel id of a finished file and the chunks holding it, in file order.
+fn joint_state_chunks(bytes: &[u8]) -> (u16, Vec<mcap::records::ChunkIndex>) {
+    let summary = mcap::Summary::read(bytes).unwrap().unwrap();
     let js = summary
         .channels
         .values()
         .find(|c| c.topic == JOINT_STATE)
         .unwrap()
         .id;
-    let with_js: Vec<_> = summary
+    let mut chunks: Vec<_> = summary
         .chunk_indexes
-        .iter()
+        .into_iter()
         .filter(|c| c.message_index_offsets.contains_key(&js))
         .collect();
+    chunks.sort_by_key(|c| c.chunk_start_offset);
+    (js, chunks)
+}
+
+#[test]
+fn joint_states_sit_in_chunks_of_their_own() {
+    let w = write(7, 2000, &RecordOptions::default());
+    let (js, with_js) = joint_state_chunks(&w.bytes);
     assert!(with_js.len() > 1);
     for c in with_js {
-        assert_eq!(c.message_index_offsets.len(), 1, "{c:?}");
+        let ids: Vec<u16> = c.message_index_offsets.keys().copied().collect();
+        assert_eq!(ids, vec![js], "{c:?}");
     }
 }
 
@@ -629,34 +645,19 @@ fn a_file_with_messages_outside_chunks_still_reads_whole() {
     let path = dir.path().join("flat.mcap");
     let mut g = Lcg(5);
     let sent: Vec<JointStateMsg> = (0..50).map(|k| joint_state(k, 3, &mut g)).collect();
-    {
-        let f = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
-        let mut w = mcap::WriteOptions::new()
-            .use_chunks(false)
-            .create(f)
-            .unwrap();
-        let s = w
-            .add_schema(
-                "collisense.JointState",
-                "jsonschema",
-                joint_state_schema().as_bytes(),
-            )
-            .unwrap();
-        let c = w
-            .add_channel(s, JOINT_STATE, "json", &Default::default())
-            .unwrap();
-        for (k, m) in sent.iter().enumerate() {
-            let h = mcap::records::MessageHeader {
-                channel_id: c,
-                sequence: k as u32,
-                log_time: m.timestamp.nanos(),
-                publish_time: m.timestamp.nanos(),
-            };
-            w.write_to_known_channel(&h, &serde_json::to_vec(m).unwrap())
-                .unwrap();
-        }
-        w.finish().unwrap();
-    }
+    let messages: Vec<(u64, Vec<u8>)> = sent
+        .iter()
+        .map(|m| (m.timestamp.nanos(), serde_json::to_vec(m).unwrap()))
+        .collect();
+    let schema = joint_state_schema();
+    foreign_file(
+        &path,
+        mcap::WriteOptions::new().use_chunks(false),
+        JOINT_STATE,
+        ("collisense.JointState", "jsonschema", schema.as_bytes()),
+        "json",
+        &messages,
+    );
     assert_eq!(read(&path).unwrap().joint_states, sent);
     assert_eq!(read_joint_states(&path).unwrap().joint_states, sent);
     assert_eq!(streamed(&path).unwrap(), sent);
@@ -707,7 +708,7 @@ fn cdr_joint_states_round_trip_bit_for_bit_and_bad_ones_are_named() {
     let bytes = ros2::encode_collisense_joint_state(&m);
     let back = ros2::decode_collisense_joint_state(&bytes).unwrap();
     let bits = |m: &JointStateMsg| {
-        [&m.q, &m.qd, &m.theta, &m.theta_dot, &m.tau_m, &m.tau_j]
+        m.arrays()
             .iter()
             .flat_map(|v| v.iter().map(|x| x.to_bits()))
             .collect::<Vec<_>>()
@@ -728,33 +729,22 @@ fn cdr_joint_states_round_trip_bit_for_bit_and_bad_ones_are_named() {
     // A bad message in a file is named by channel and index.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("cdr.mcap");
-    {
-        let f = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
-        let mut w = mcap::Writer::new(f).unwrap();
-        let s = w
-            .add_schema(
-                ros2::COLLISENSE_JOINT_STATE,
-                "ros2msg",
-                ros2::COLLISENSE_JOINT_STATE_SCHEMA.as_bytes(),
-            )
-            .unwrap();
-        let c = w
-            .add_channel(s, JOINT_STATE, "cdr", &Default::default())
-            .unwrap();
-        for (k, data) in [bytes.clone(), bytes.clone(), bytes[..20].to_vec()]
-            .iter()
-            .enumerate()
-        {
-            let h = mcap::records::MessageHeader {
-                channel_id: c,
-                sequence: k as u32,
-                log_time: k as u64,
-                publish_time: k as u64,
-            };
-            w.write_to_known_channel(&h, data).unwrap();
-        }
-        w.finish().unwrap();
-    }
+    foreign_file(
+        &path,
+        mcap::WriteOptions::new(),
+        JOINT_STATE,
+        (
+            ros2::COLLISENSE_JOINT_STATE,
+            "ros2msg",
+            ros2::COLLISENSE_JOINT_STATE_SCHEMA.as_bytes(),
+        ),
+        "cdr",
+        &[
+            (0, bytes.clone()),
+            (1, bytes.clone()),
+            (2, bytes[..20].to_vec()),
+        ],
+    );
     for e in [
         read(&path).unwrap_err().to_string(),
         streamed(&path).unwrap_err().to_string(),
@@ -772,20 +762,8 @@ fn cdr_joint_states_round_trip_bit_for_bit_and_bad_ones_are_named() {
 #[test]
 fn a_damaged_joint_state_chunk_is_an_error_naming_the_channel_never_a_panic() {
     let w = write(7, 2000, &RecordOptions::default());
-    let summary = mcap::Summary::read(&w.bytes).unwrap().unwrap();
-    let js = summary
-        .channels
-        .values()
-        .find(|c| c.topic == JOINT_STATE)
-        .unwrap()
-        .id;
-    let mut chunks: Vec<_> = summary
-        .chunk_indexes
-        .iter()
-        .filter(|c| c.message_index_offsets.contains_key(&js))
-        .collect();
-    chunks.sort_by_key(|c| c.chunk_start_offset);
-    let c = chunks[chunks.len() / 2];
+    let (_, chunks) = joint_state_chunks(&w.bytes);
+    let c = &chunks[chunks.len() / 2];
     let dir = tempfile::tempdir().unwrap();
     // Compressed bytes scrambled in the middle of a chunk, and the summary's chunk index
     // claiming a chunk length far beyond the file.
