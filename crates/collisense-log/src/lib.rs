@@ -474,7 +474,9 @@ pub struct Recording {
     pub ground_truth: Vec<GroundTruthMsg>,
     /// Events.
     pub events: Vec<EventMsg>,
-    /// Topics and schema names found.
+    /// Topics and schema names of the channels with messages, in the order their first
+    /// messages come (from [`read_joint_states`] on a finished file: the chunks read first,
+    /// then the other channels by id).
     pub channels: Vec<(String, String)>,
     /// True if the file ended early (a killed recording): everything before is kept.
     pub truncated: bool,

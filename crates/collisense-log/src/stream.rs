@@ -64,7 +64,8 @@ enum Source {
 /// The joint states of a recording, to be taken in order with [`JointStateStream::for_each`].
 pub struct JointStateStream {
     name: String,
-    /// Joint names, robot and `truncated` of the recording (no messages in it).
+    /// Joint names, robot and `truncated` of the recording (no messages in it; for a finished
+    /// file its `channels` holds the joint-state channel only).
     pub info: Recording,
     /// How many joint states the recording holds (for a finished file, as its summary and
     /// message indexes count them).
