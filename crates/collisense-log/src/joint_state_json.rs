@@ -53,6 +53,17 @@ impl<'a> Cursor<'a> {
         Some(k)
     }
 
+    /// After an element: a comma (`false`, more follow) or `close` (`true`), both taken.
+    fn closes(&mut self, close: u8) -> Option<bool> {
+        let c = self.peek()?;
+        self.i += 1;
+        match c {
+            b',' => Some(false),
+            c if c == close => Some(true),
+            _ => None,
+        }
+    }
+
     fn digits(&mut self) -> usize {
         let start = self.i;
         while self.b.get(self.i).is_some_and(u8::is_ascii_digit) {
@@ -113,13 +124,8 @@ impl<'a> Cursor<'a> {
         }
         loop {
             out.push(self.number(true)?);
-            match self.peek()? {
-                b',' => self.i += 1,
-                b']' => {
-                    self.i += 1;
-                    return Some(());
-                }
-                _ => return None,
+            if self.closes(b']')? {
+                return Some(());
             }
         }
     }
@@ -136,13 +142,8 @@ impl<'a> Cursor<'a> {
             if slot.replace(self.uint()?).is_some() {
                 return None;
             }
-            match self.peek()? {
-                b',' => self.i += 1,
-                b'}' => {
-                    self.i += 1;
-                    break;
-                }
-                _ => return None,
+            if self.closes(b'}')? {
+                break;
             }
         }
         Some(Stamp {
@@ -212,13 +213,8 @@ fn parse_fields(data: &[u8], m: &mut JointStateMsg) -> Option<()> {
                 c.array(v)?;
             }
         }
-        match c.peek()? {
-            b',' => c.i += 1,
-            b'}' => {
-                c.i += 1;
-                break;
-            }
-            _ => return None,
+        if c.closes(b'}')? {
+            break;
         }
     }
     c.ws();

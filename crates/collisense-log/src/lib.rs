@@ -1115,7 +1115,7 @@ fn ros_into_joint_states(
     if rec.joint_states.is_empty() && !ros_states.is_empty() {
         rec.joint_names = ros_states[0].name.clone();
         let n = rec.joint_names.len();
-        for (k, s) in ros_states.iter().enumerate() {
+        for (k, s) in ros_states.into_iter().enumerate() {
             if s.position.len() != n
                 || (!s.velocity.is_empty() && s.velocity.len() != n)
                 || (!s.effort.is_empty() && s.effort.len() != n)
@@ -1133,23 +1133,16 @@ fn ros_into_joint_states(
                     ),
                 });
             }
-            let zeros = vec![0.0; n];
-            let velocity = if s.velocity.is_empty() {
-                zeros.clone()
-            } else {
-                s.velocity.clone()
-            };
-            let effort = if s.effort.is_empty() {
-                zeros.clone()
-            } else {
-                s.effort.clone()
-            };
+            // Missing velocities or efforts read as zeros.
+            let or_zeros = |v: Vec<f64>| if v.is_empty() { vec![0.0; n] } else { v };
+            let velocity = or_zeros(s.velocity);
+            let effort = or_zeros(s.effort);
             rec.joint_states.push(JointStateMsg {
                 timestamp: Stamp::from_secs(s.t),
                 t: Some(s.t),
-                q: s.position.clone(),
-                qd: velocity.clone(),
                 theta: s.position.clone(),
+                q: s.position,
+                qd: velocity.clone(),
                 theta_dot: velocity,
                 tau_m: effort.clone(),
                 tau_j: effort,
