@@ -240,6 +240,46 @@ fn energy_is_conserved_by_the_integrator() {
     }
 }
 
+/// Coulomb friction as the simulator integrates it (a backward-Euler impulse per step): on
+/// the rigid LWR with every joint but the first held by a very large stiction, joint 1 (its
+/// axis vertical, so `M_11` stays constant and gravity does not act on it) started at 1 rad/s
+/// against 2 N m slides with the constant deceleration `F_c / M_11`, stops at `M_11 qd0 / F_c`
+/// after `M_11 qd0^2 / (2 F_c)` and then stays exactly at rest; the held joints never move.
+#[test]
+fn coulomb_friction_slides_then_sticks() {
+    let robot = collisense_integration::asset::<N>("lwr4");
+    let mut params = collisense_sim::JointParams::<N>::rigid();
+    params.link_friction[0] = collisense_sim::friction::FrictionModel::coulomb(2.0);
+    for i in 1..N {
+        params.link_friction[i] = collisense_sim::friction::FrictionModel::coulomb(1e6);
+    }
+    let q0 = V::from_row_slice(&[0.0, 0.7, 0.0, -1.2, 0.0, 0.8, 0.0]);
+    let mut sim = collisense_sim::Simulator::new(robot.model.clone(), params, q0);
+    sim.state.qd[0] = 1.0;
+    let m11 = dynamics::crba(&robot.model, &mut Workspace::<N>::new(), &q0)[(0, 0)];
+    // Gravity held by the motors so that only friction and inertia act.
+    let g = *dynamics::gravity(&robot.model, &mut Workspace::<N>::new(), &q0);
+    let (dt, mut stop) = (1e-3, None);
+    for k in 0..5000 {
+        sim.step(dt, &g, &mut collisense_sim::robot::no_load);
+        if stop.is_none() && sim.state.qd[0] == 0.0 {
+            stop = Some((k + 1) as f64 * dt);
+        }
+    }
+    let stop = stop.expect("joint 1 stops");
+    let (t_stop, travel) = (m11 / 2.0, m11 / 4.0);
+    println!(
+        "M_11 = {m11:.4} kg m^2: stops after {stop:.4} s (Coulomb: {t_stop:.4} s), travel {:.5} rad (Coulomb: {travel:.5} rad)",
+        sim.state.q[0]
+    );
+    assert!((stop - t_stop).abs() <= dt + 1e-12);
+    assert!((sim.state.q[0] - travel).abs() < 1e-3 * travel);
+    assert_eq!(sim.state.qd, V::zeros());
+    for i in 1..N {
+        assert_eq!(sim.state.q[i], q0[i], "held joint {} moved", i + 1);
+    }
+}
+
 /// The flexible-joint model converges to the rigid one (with the motor inertia as armature)
 /// as the joint stiffness grows: the same open-loop motor torques (gravity at the start plus
 /// sinusoids) for 0.5 s.
@@ -361,4 +401,55 @@ fn fig15_16_no_false_positive_over_ten_minutes_of_free_motion() {
         "10 min free motion: {samples} samples, max |mu_i| / threshold_i = {worst:.2} (t, joint, qd, q = {worst_at:?}), first false positive {first_fp:?}"
     );
     assert!(first_fp.is_none());
+}
+
+/// Link friction must not make a link chatter. In the Fig. 19 scenario (every effect on, so
+/// the survey's 0.5 N m link-side Coulomb friction acts even on the 9e-5 kg m^2 wrist), the
+/// arm rests under its controller until the load starts at 0.5 s: the links stick, so their
+/// true velocity at the samples is near zero. A fast limit cycle aliased by the 1 kHz samples
+/// would show as a velocity with no matching displacement (central difference of the true
+/// q); over the whole run, including the stick-slip under the load, the two must agree up to
+/// what the stick-slip transitions allow.
+#[test]
+fn link_friction_does_not_make_links_chatter() {
+    let (sc, robot, file) = load("fig19_contact_point");
+    let mut runner = Runner::new(&sc, robot, &file).unwrap_or_else(|e| panic!("{e}"));
+    let samples = runner.collect();
+    let ts = samples[1].measured.t - samples[0].measured.t;
+    let (mut rest, mut departure) = ([0.0f64; N], [0.0f64; N]);
+    for k in 1..samples.len() - 1 {
+        let (a, b, c) = (
+            &samples[k - 1].truth.state,
+            &samples[k].truth.state,
+            &samples[k + 1].truth.state,
+        );
+        let t = samples[k].measured.t;
+        for i in 0..N {
+            let central = (c.q[i] - a.q[i]) / (2.0 * ts);
+            departure[i] = departure[i].max((b.qd[i] - central).abs());
+            if (0.05..0.5).contains(&t) {
+                rest[i] = rest[i].max(b.qd[i].abs()).max(central.abs());
+            }
+        }
+    }
+    let e = |v: &[f64; N]| v.map(|x| format!("{x:.1e}")).join(" ");
+    println!("at rest, max |qd| per joint [rad/s]: {}", e(&rest));
+    println!(
+        "max |qd - central difference of q| per joint [rad/s]: {}",
+        e(&departure)
+    );
+    for i in 0..N {
+        assert!(
+            rest[i] < 1e-3,
+            "joint {}: moves at {} rad/s at rest",
+            i + 1,
+            rest[i]
+        );
+        assert!(
+            departure[i] < 1e-2,
+            "joint {}: qd departs from the motion by {} rad/s",
+            i + 1,
+            departure[i]
+        );
+    }
 }

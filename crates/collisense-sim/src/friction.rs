@@ -1,10 +1,13 @@
 //! Friction `tau_F(v) = (F_c + F_s exp(-(v/v_s)^2)) sgn(v) + F_v v` (Coulomb, Stribeck,
-//! viscous), with a smooth sign so that fixed-step integration stays well posed.
+//! viscous), set-valued at rest (stiction: `|tau_F(0)| <= F_c + F_s`).
+//!
+//! The simulator does not put friction into its RK4 stages. A Coulomb law on a light link
+//! is far stiffer than any step the joint springs allow (0.5 N m on the LWR's 9e-5 kg m^2
+//! wrist, smoothed over 1e-3 rad/s, is a 1e-7 s time constant), and explicit stages then
+//! make the link chatter. Instead each step ends with a backward-Euler friction impulse
+//! ([`implicit_impulse`]), which holds a link that should stick exactly at rest.
 
 use collisense_model::Friction;
-
-/// Velocity below which the sign is smoothed (tanh(v / V_SMOOTH)) [rad/s].
-pub const V_SMOOTH: f64 = 1e-3;
 
 /// A friction law for one joint side.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -44,14 +47,65 @@ impl FrictionModel {
         self.coulomb == 0.0 && self.viscous == 0.0 && self.stribeck_torque == 0.0
     }
 
-    /// The friction torque opposing motion at velocity `v` (dissipative: `tau_F(v) v >= 0`).
-    pub fn torque(&self, v: f64) -> f64 {
-        let sgn = (v / V_SMOOTH).tanh();
+    /// The level of the sliding friction at speed `|v|`: `F_c + F_s exp(-(v/v_s)^2)` (at
+    /// `v = 0`, the largest torque stiction holds).
+    pub fn level(&self, v: f64) -> f64 {
         let stribeck = if self.stribeck_torque > 0.0 && self.stribeck_velocity > 0.0 {
             self.stribeck_torque * (-(v / self.stribeck_velocity).powi(2)).exp()
         } else {
             0.0
         };
-        (self.coulomb + stribeck) * sgn + self.viscous * v
+        self.coulomb + stribeck
+    }
+
+    /// The friction torque opposing a motion at velocity `v != 0` (dissipative:
+    /// `tau_F(v) v >= 0`); at `v = 0` it is set-valued and this returns 0.
+    pub fn torque(&self, v: f64) -> f64 {
+        let sgn = if v > 0.0 {
+            1.0
+        } else if v < 0.0 {
+            -1.0
+        } else {
+            0.0
+        };
+        self.level(v) * sgn + self.viscous * v
+    }
+}
+
+/// The backward-Euler friction impulse on one velocity: with `v_free` the velocity the rest
+/// of the dynamics would give and `w` its inverse inertia, returns `lambda = h tau_F(v)` for
+/// `v = v_free - w lambda` (set-valued Coulomb: `v = 0` whenever `|v_free| <= w h level`).
+/// `level` is `F_c + F_s exp(-(v_free/v_s)^2)` (the Stribeck excess taken at `v_free`) and
+/// `viscous` is `F_v`.
+pub fn implicit_impulse(v_free: f64, w: f64, h: f64, level: f64, viscous: f64) -> f64 {
+    let hold = w * h * level;
+    if !(w > 0.0) || v_free.abs() <= hold {
+        return if w > 0.0 { v_free / w } else { 0.0 };
+    }
+    let v = (v_free - hold * v_free.signum()) / (1.0 + w * h * viscous);
+    (v_free - v) / w
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn impulse_sticks_below_the_level_and_slides_above() {
+        // 1 kg m^2, h = 1 ms, 0.5 N m: up to 5e-4 rad/s is stopped exactly.
+        let l = implicit_impulse(4e-4, 1.0, 1e-3, 0.5, 0.0);
+        assert!((4e-4 - l).abs() < 1e-18);
+        let l = implicit_impulse(-1e-2, 1.0, 1e-3, 0.5, 0.0);
+        assert!((l + 5e-4).abs() < 1e-15);
+        // Viscous part implicit: v = (v_free - w h c) / (1 + w h F_v).
+        let l = implicit_impulse(1.0, 2.0, 1e-3, 0.5, 10.0);
+        let v = 1.0 - 2.0 * l;
+        assert!((v - (1.0 - 1e-3) / 1.02).abs() < 1e-15);
+        // Dissipative: the impulse never reverses the velocity.
+        for &vf in &[1e-6, -3e-3, 0.2, -7.0] {
+            let l = implicit_impulse(vf, 11_000.0, 3e-4, 0.5, 0.0);
+            let v = vf - 11_000.0 * l;
+            assert!(v * vf >= 0.0 && v.abs() <= vf.abs());
+        }
     }
 }

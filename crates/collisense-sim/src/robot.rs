@@ -1,10 +1,12 @@
 //! The simulated robot: rigid (1)/(5) or with flexible joints in Spong's reduced model
-//! (13)-(17), integrated by fixed-step RK4 with the core's ABA.
+//! (13)-(17), integrated by fixed-step RK4 with the core's ABA; friction by a backward-Euler
+//! impulse at the end of each step (see [`crate::friction`]).
 
-use collisense_core::{JointVector, Model, Workspace, dynamics};
+use collisense_core::{JointVector, Model, Workspace, dynamics, linalg};
 use collisense_model::Profile;
+use nalgebra::SMatrix;
 
-use crate::friction::FrictionModel;
+use crate::friction::{FrictionModel, implicit_impulse};
 
 /// Joint-level parameters of the simulated robot (from the robot profile).
 #[derive(Clone, Debug)]
@@ -162,6 +164,8 @@ pub struct Simulator<const N: usize> {
     pub t: f64,
     flexible: bool,
     ws: Workspace<N>,
+    /// Links that ended the last step stuck by friction.
+    stuck: [bool; N],
 }
 
 impl<const N: usize> Simulator<N> {
@@ -175,6 +179,7 @@ impl<const N: usize> Simulator<N> {
             t: 0.0,
             flexible,
             ws: Workspace::new(),
+            stuck: [false; N],
         }
     }
 
@@ -223,18 +228,15 @@ impl<const N: usize> Simulator<N> {
         let mut link_tau = JointVector::<N>::zeros();
         let mut theta_ddot = JointVector::<N>::zeros();
         let tau_j = self.joint_torque(x);
+        // Friction is left out here and applied by `apply_friction` after the step.
         for i in 0..n {
-            let link_f = self.params.link_friction[i].torque(x.qd[i]);
             if self.flexible {
                 // (13): M qdd + n = tau_J + tau_ext - tau_F,q ; (15): B thetadd = tau_m - tau_J - tau_F,theta
-                link_tau[i] = tau_j[i] + tau_ext[i] - link_f;
-                theta_ddot[i] =
-                    (tau_m[i] - tau_j[i] - self.params.motor_friction[i].torque(x.theta_dot[i]))
-                        / self.params.motor_inertia[i];
+                link_tau[i] = tau_j[i] + tau_ext[i];
+                theta_ddot[i] = (tau_m[i] - tau_j[i]) / self.params.motor_inertia[i];
             } else {
                 // (5): M qdd + n + tau_F = tau_m + tau_ext
-                link_tau[i] =
-                    tau_m[i] + tau_ext[i] - self.params.motor_friction[i].torque(x.qd[i]) - link_f;
+                link_tau[i] = tau_m[i] + tau_ext[i];
             }
         }
         let qdd = *dynamics::aba(&self.model, &mut self.ws, &x.q, &x.qd, &link_tau);
@@ -257,7 +259,9 @@ impl<const N: usize> Simulator<N> {
     }
 
     /// Advances by `dt` with the motor torque `tau_m` held (zero-order hold) and the external
-    /// torque `load` evaluated at every RK4 stage. Returns the link acceleration at the start.
+    /// torque `load` evaluated at every RK4 stage; then friction acts as one backward-Euler
+    /// impulse ([`crate::friction::implicit_impulse`]). Returns the link acceleration at the
+    /// start (with the step's friction as a constant torque).
     pub fn step(
         &mut self,
         dt: f64,
@@ -290,9 +294,155 @@ impl<const N: usize> Simulator<N> {
                     + 2.0 * k3.theta_dot[i]
                     + k4.theta_dot[i]);
         }
+        let friction_qdd = self.apply_friction(&x0, &mut x, dt);
         self.state = x;
         self.t = t0 + dt;
-        qdd0
+        qdd0 + friction_qdd
+    }
+
+    /// The friction of one step of length `h`, taken as constant over the step and solved
+    /// implicitly (backward Euler). Motor side, per joint: `B (theta_dot - theta_dot*) =
+    /// -lambda`. Link side, coupled through the inertia: `M(q0) (qd - qd*) = -lambda` with, per
+    /// joint, either sticking (`qd_i = 0`, `|lambda_i| <= h (F_c + F_s)`) or sliding
+    /// (`lambda_i = h tau_F(qd_i)`, the Stribeck excess taken at `qd*_i`), found by
+    /// [`Simulator::link_friction_velocity`]. Positions move by `h/2` times the velocity change
+    /// (a constant torque over the step), and a link at rest that ends the step stuck keeps
+    /// its position (exact for sticking; the half-step rule is exact only for a constant
+    /// acceleration, and would let a stuck light link creep). Returns the link acceleration the friction caused, `(qd - qd*) / h`.
+    fn apply_friction(&mut self, x0: &SimState<N>, x: &mut SimState<N>, h: f64) -> JointVector<N> {
+        let n = self.model.dof();
+        if self.flexible {
+            for i in 0..n {
+                let f = &self.params.motor_friction[i];
+                if f.is_zero() {
+                    continue;
+                }
+                let w = 1.0 / self.params.motor_inertia[i];
+                let v_free = x.theta_dot[i];
+                let l = implicit_impulse(v_free, w, h, f.level(v_free), f.viscous);
+                x.theta_dot[i] -= w * l;
+                x.theta[i] -= 0.5 * h * w * l;
+            }
+        }
+        let laws: [[FrictionModel; 2]; N] = core::array::from_fn(|i| {
+            // The laws acting on the link velocity: tau_F,q, plus the motor's for a rigid joint.
+            let motor = if self.flexible || i >= n {
+                FrictionModel::default()
+            } else {
+                self.params.motor_friction[i]
+            };
+            let link = if i < n {
+                self.params.link_friction[i]
+            } else {
+                FrictionModel::default()
+            };
+            [link, motor]
+        });
+        if laws.iter().all(|[a, b]| a.is_zero() && b.is_zero()) {
+            self.stuck = [false; N];
+            return JointVector::zeros();
+        }
+        let v_star = x.qd;
+        let Some((v, stuck)) = self.link_friction_velocity(&x0.q, &v_star, &laws, h) else {
+            return JointVector::zeros();
+        };
+        let dv = v_star - v;
+        x.qd = v;
+        x.q -= dv * (0.5 * h);
+        // A link at rest at the start that ends stuck has not moved.
+        for (i, &now) in stuck.iter().enumerate() {
+            if now && x0.qd[i] == 0.0 {
+                x.q[i] = x0.q[i];
+            }
+        }
+        self.stuck = stuck;
+        -dv / h
+    }
+
+    /// The link velocities after the friction impulse: solves `M (v - v*) = -lambda` with
+    /// each joint either stuck (`v_i = 0`) or sliding (`lambda_i = h (level_i sgn(v_i) +
+    /// F_v,i v_i)`) by an active-set iteration, starting from the last step's stuck joints.
+    /// A sliding joint whose velocity would change sign sticks; a stuck joint whose holding
+    /// impulse exceeds `h (F_c + F_s)` slides in the direction of that impulse. `None` if `M`
+    /// is not positive definite.
+    fn link_friction_velocity(
+        &mut self,
+        q: &JointVector<N>,
+        v_star: &JointVector<N>,
+        laws: &[[FrictionModel; 2]; N],
+        h: f64,
+    ) -> Option<(JointVector<N>, [bool; N])> {
+        let n = self.model.dof();
+        let m = *dynamics::crba(&self.model, &mut self.ws, q);
+        let p_star = m * v_star;
+        let active: [bool; N] =
+            core::array::from_fn(|i| i < n && !(laws[i][0].is_zero() && laws[i][1].is_zero()));
+        // Per joint: sliding level (Stribeck at v*), holding level (at rest), viscous.
+        let slide: [f64; N] =
+            core::array::from_fn(|i| laws[i][0].level(v_star[i]) + laws[i][1].level(v_star[i]));
+        let hold: [f64; N] =
+            core::array::from_fn(|i| laws[i][0].level(0.0) + laws[i][1].level(0.0));
+        let viscous: [f64; N] = core::array::from_fn(|i| laws[i][0].viscous + laws[i][1].viscous);
+        let mut stuck: [bool; N] =
+            core::array::from_fn(|i| active[i] && (self.stuck[i] || v_star[i] == 0.0));
+        let mut sign: [f64; N] = core::array::from_fn(|i| v_star[i].signum());
+        let mut v = JointVector::<N>::zeros();
+        // Each pass moves at least one joint between the sets; 4 n + 4 bounds a cycling case.
+        for _ in 0..4 * n + 4 {
+            // The sliding and free joints L: (M_LL + h diag(F_v)) v_L = p*_L - h level_L sgn_L.
+            let mut idx = [0usize; N];
+            let mut k = 0;
+            for (i, _) in stuck.iter().enumerate().take(n).filter(|(_, s)| !**s) {
+                idx[k] = i;
+                k += 1;
+            }
+            let mut a = SMatrix::<f64, N, N>::zeros();
+            let mut b = JointVector::<N>::zeros();
+            for r in 0..k {
+                let i = idx[r];
+                for c in 0..k {
+                    a[(r, c)] = m[(i, idx[c])];
+                }
+                if active[i] {
+                    a[(r, r)] += h * viscous[i];
+                    b[r] = p_star[i] - h * slide[i] * sign[i];
+                } else {
+                    b[r] = p_star[i];
+                }
+            }
+            if !linalg::cholesky(&mut a, k) {
+                return None;
+            }
+            linalg::cholesky_solve(&a, k, &mut b);
+            v = JointVector::zeros();
+            for r in 0..k {
+                v[idx[r]] = b[r];
+            }
+            // Sliding joints that would reverse stick.
+            let mut changed = false;
+            for i in 0..n {
+                if active[i] && !stuck[i] && v[i] * sign[i] <= 0.0 {
+                    stuck[i] = true;
+                    changed = true;
+                }
+            }
+            if changed {
+                continue;
+            }
+            // Stuck joints whose holding impulse lambda = p* - M v exceeds the stiction slide.
+            let lambda = p_star - m * v;
+            for i in 0..n {
+                if stuck[i] && lambda[i].abs() > h * hold[i] {
+                    stuck[i] = false;
+                    sign[i] = lambda[i].signum();
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        Some((v, stuck))
     }
 
     /// Mechanical energy of the robot: link kinetic + gravity potential, plus motor kinetic
