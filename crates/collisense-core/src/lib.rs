@@ -28,6 +28,7 @@
 // Fixed-size storage (the polytope) is the point of the no-alloc design.
 #![allow(clippy::large_enum_variant)]
 
+mod canonical_frames;
 pub mod detection;
 pub mod dynamics;
 pub mod error;

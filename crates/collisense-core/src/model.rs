@@ -2,6 +2,7 @@
 
 use nalgebra::SymmetricEigen;
 
+use crate::canonical_frames::CanonicalFrames;
 use crate::error::ModelError;
 use crate::spatial::{Force, Inertia, Mat3, Motion, Transform, Vec3};
 
@@ -25,7 +26,7 @@ pub enum JointType {
 /// How a revolute joint's rotation is built: about a coordinate axis (sign +-1) only two
 /// columns of the placement mix; any other axis takes Rodrigues' formula.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum RotAxis {
+pub(crate) enum RotAxis {
     X(f64),
     Y(f64),
     Z(f64),
@@ -33,13 +34,73 @@ enum RotAxis {
 }
 
 impl RotAxis {
-    fn of(a: &Vec3) -> Self {
+    pub(crate) fn of(a: &Vec3) -> Self {
         match (a.x, a.y, a.z) {
             (x, 0.0, 0.0) if x.abs() == 1.0 => RotAxis::X(x),
             (0.0, y, 0.0) if y.abs() == 1.0 => RotAxis::Y(y),
             (0.0, 0.0, z) if z.abs() == 1.0 => RotAxis::Z(z),
             _ => RotAxis::General,
         }
+    }
+}
+
+/// Motion subspace of a joint of kind `kind` about/along `axis` (RBDA Table 4.1).
+#[inline(always)]
+pub(crate) fn subspace_of(kind: JointType, axis: &Vec3) -> Motion {
+    match kind {
+        JointType::Revolute => Motion::new(*axis, Vec3::zeros()),
+        JointType::Prismatic => Motion::new(Vec3::zeros(), *axis),
+    }
+}
+
+/// `a . v` for a unit axis `a` of class `rot` (one product for a coordinate axis).
+#[inline(always)]
+pub(crate) fn axis_dot_with(rot: RotAxis, axis: &Vec3, v: &Vec3) -> f64 {
+    match rot {
+        RotAxis::X(sg) => sg * v.x,
+        RotAxis::Y(sg) => sg * v.y,
+        RotAxis::Z(sg) => sg * v.z,
+        RotAxis::General => axis.dot(v),
+    }
+}
+
+/// `S^T f` for the motion subspace of a joint (see [`Model::subspace_dot_force`]).
+#[inline(always)]
+pub(crate) fn subspace_dot_force_with(
+    kind: JointType,
+    rot: RotAxis,
+    axis: &Vec3,
+    f: &Force,
+) -> f64 {
+    match kind {
+        JointType::Revolute => axis_dot_with(rot, axis, &f.n),
+        JointType::Prismatic => axis_dot_with(rot, axis, &f.f),
+    }
+}
+
+/// `I S` for the motion subspace of a joint (see [`Model::inertia_times_subspace`]).
+#[inline(always)]
+pub(crate) fn inertia_times_subspace_with(
+    kind: JointType,
+    rot: RotAxis,
+    axis: &Vec3,
+    inertia: &Inertia,
+) -> Force {
+    let (ib, h) = (&inertia.ibar, &inertia.h);
+    match (kind, rot) {
+        (JointType::Revolute, RotAxis::X(sg)) => Force {
+            n: Vec3::new(ib.m11, ib.m21, ib.m31) * sg,
+            f: Vec3::new(0.0, -h.z, h.y) * sg,
+        },
+        (JointType::Revolute, RotAxis::Y(sg)) => Force {
+            n: Vec3::new(ib.m12, ib.m22, ib.m32) * sg,
+            f: Vec3::new(h.z, 0.0, -h.x) * sg,
+        },
+        (JointType::Revolute, RotAxis::Z(sg)) => Force {
+            n: Vec3::new(ib.m13, ib.m23, ib.m33) * sg,
+            f: Vec3::new(-h.y, h.x, 0.0) * sg,
+        },
+        _ => inertia.mul_motion(&subspace_of(kind, axis)),
     }
 }
 
@@ -102,7 +163,9 @@ pub struct Model<const N: usize> {
     limits: [Limits; N],
     armature: [f64; N],
     rot_axis: [RotAxis; N],
+    canonical: CanonicalFrames<N>,
     subtree_end: [usize; N],
+    chain: bool,
     gravity: Vec3,
 }
 
@@ -139,7 +202,9 @@ impl<const N: usize> Model<N> {
             limits: [Limits::NONE; N],
             armature: [0.0; N],
             rot_axis: [RotAxis::General; N],
+            canonical: CanonicalFrames::EMPTY,
             subtree_end: [0; N],
+            chain: false,
             gravity,
         };
         for (i, j) in joints.iter().enumerate() {
@@ -193,6 +258,8 @@ impl<const N: usize> Model<N> {
                 m.subtree_end[p] = m.subtree_end[p].max(m.subtree_end[i]);
             }
         }
+        m.chain = (0..n).all(|i| m.parent[i] == i.checked_sub(1));
+        m.canonical = m.canonical_frames();
         // Depth-first: every index inside i's range must descend from i.
         for i in 0..n {
             for k in i + 1..m.subtree_end[i] {
@@ -226,6 +293,12 @@ impl<const N: usize> Model<N> {
     #[inline]
     pub fn parent(&self, i: usize) -> Option<usize> {
         self.parent.get(i).copied().flatten()
+    }
+
+    /// True for a serial chain: joint `i`'s parent is `i - 1` (joint 0 on the base).
+    #[inline]
+    pub fn is_chain(&self) -> bool {
+        self.chain
     }
 
     /// Kind of joint `i`.
@@ -284,21 +357,13 @@ impl<const N: usize> Model<N> {
     /// Motion subspace `S_i` of joint `i` in its joint frame (RBDA Table 4.1).
     #[inline]
     pub fn motion_subspace(&self, i: usize) -> Motion {
-        match self.kind[i] {
-            JointType::Revolute => Motion::new(self.axis[i], Vec3::zeros()),
-            JointType::Prismatic => Motion::new(Vec3::zeros(), self.axis[i]),
-        }
+        subspace_of(self.kind[i], &self.axis[i])
     }
 
     /// `a_i . v` for joint `i`'s unit axis `a_i` (one product for a coordinate axis).
     #[inline(always)]
     pub fn axis_dot(&self, i: usize, v: &Vec3) -> f64 {
-        match self.rot_axis[i] {
-            RotAxis::X(sg) => sg * v.x,
-            RotAxis::Y(sg) => sg * v.y,
-            RotAxis::Z(sg) => sg * v.z,
-            RotAxis::General => self.axis[i].dot(v),
-        }
+        axis_dot_with(self.rot_axis[i], &self.axis[i], v)
     }
 
     /// `v += a_i x` for joint `i`'s unit axis `a_i` (one term for a coordinate axis).
@@ -312,14 +377,20 @@ impl<const N: usize> Model<N> {
         }
     }
 
+    /// `I S_i`: the spatial force of the inertia `inertia` (in body `i`'s frame) moving along
+    /// joint `i`'s motion subspace at unit rate, RBDA (2.63) with `v = S_i`; for a revolute
+    /// joint `(ibar a, a x h)`, for a prismatic one `(h x a, m a)`, a coordinate axis taken
+    /// directly.
+    #[inline(always)]
+    pub fn inertia_times_subspace(&self, i: usize, inertia: &Inertia) -> Force {
+        inertia_times_subspace_with(self.kind[i], self.rot_axis[i], &self.axis[i], inertia)
+    }
+
     /// `S_i^T f`: the component of the spatial force `f` (in body `i`'s frame) along joint
     /// `i`'s motion subspace, RBDA (2.36), with the coordinate-axis case taken directly.
     #[inline(always)]
     pub fn subspace_dot_force(&self, i: usize, f: &Force) -> f64 {
-        match self.kind[i] {
-            JointType::Revolute => self.axis_dot(i, &f.n),
-            JointType::Prismatic => self.axis_dot(i, &f.f),
-        }
+        subspace_dot_force_with(self.kind[i], self.rot_axis[i], &self.axis[i], f)
     }
 
     /// Pose of body `i` in its parent body at joint position `q_i`: placement * joint motion.
@@ -384,6 +455,23 @@ impl<const N: usize> Model<N> {
         }
     }
 
+    /// The joints in canonical body frames (for crba).
+    #[inline]
+    pub(crate) fn canonical(&self) -> &CanonicalFrames<N> {
+        &self.canonical
+    }
+
+    fn canonical_frames(&self) -> CanonicalFrames<N> {
+        CanonicalFrames::of(
+            self.n,
+            &self.parent,
+            &self.kind,
+            &self.axis,
+            &self.placement,
+            &self.inertia,
+        )
+    }
+
     /// A copy of the model with body `i`'s inertia replaced (for payload or model-error studies).
     pub fn with_inertia(&self, i: usize, inertia: Inertia) -> Result<Self, ModelError> {
         if i >= self.n {
@@ -395,6 +483,7 @@ impl<const N: usize> Model<N> {
         check_inertia(i, &inertia)?;
         let mut m = self.clone();
         m.inertia[i] = inertia;
+        m.canonical = m.canonical_frames();
         Ok(m)
     }
 

@@ -2,7 +2,7 @@
 //! every call, so that the algorithms themselves never allocate.
 
 use crate::model::{Jacobian, JointMatrix, JointVector};
-use crate::spatial::{Force, Inertia, Mat3, Mat6, Motion, Transform, Vec3};
+use crate::spatial::{AxisTransform, Force, Inertia, Mat3, Mat6, Motion, Transform, Vec3};
 
 /// All temporaries and outputs of the dynamics algorithms for a `Model<N>`.
 ///
@@ -12,6 +12,10 @@ use crate::spatial::{Force, Inertia, Mat3, Mat6, Motion, Transform, Vec3};
 pub struct Workspace<const N: usize> {
     /// Pose of body i in its parent body (`liMi`).
     pub(crate) li_m_i: [Transform; N],
+    /// The joint transforms between canonical body frames (crba).
+    pub(crate) li_x_i: [AxisTransform; N],
+    /// For a joint on a root: the root's motion subspace in the joint's frame (crba).
+    pub(crate) root_axis: [Motion; N],
     /// Pose of body i in the world (`oMi`).
     pub(crate) o_m_i: [Transform; N],
     /// Body spatial velocities (local frames, or world frame in world-frame algorithms).
@@ -76,6 +80,8 @@ impl<const N: usize> Workspace<N> {
     pub fn new() -> Self {
         Workspace {
             li_m_i: [Transform::IDENTITY; N],
+            li_x_i: [AxisTransform::IDENTITY; N],
+            root_axis: [Motion::ZERO; N],
             o_m_i: [Transform::IDENTITY; N],
             v: [Motion::ZERO; N],
             a: [Motion::ZERO; N],

@@ -1,6 +1,6 @@
 use core::ops::{Add, AddAssign};
 
-use super::{Force, Mat3, Mat6, Motion, Transform, Vec3, skew};
+use super::{CoordinateRotation, Force, Mat3, Mat6, Motion, Transform, Vec3, skew};
 
 /// Spatial inertia of a rigid body about the origin of its frame, RBDA (2.62):
 /// mass `m`, first moment `h = m c` and rotational inertia `ibar` about the origin
@@ -70,6 +70,41 @@ impl Inertia {
         Force {
             n: self.h.cross(a),
             f: a * self.mass,
+        }
+    }
+
+    /// The same body in axes rotated by `r` (same origin): `ibar' = R ibar R^T`, `h' = R h`.
+    #[inline(always)]
+    pub fn rotated(&self, r: &CoordinateRotation) -> Inertia {
+        Inertia {
+            mass: self.mass,
+            h: r.apply(&self.h),
+            ibar: r.congruence(&self.ibar),
+        }
+    }
+
+    /// The same body about an origin at `-p` in its axes (a frame in which this frame's
+    /// origin sits at `p`, axes parallel): `h' = h + m p`,
+    /// `ibar' = ibar + (2 h . p + m |p|^2) 1 - h p^T - p h^T - m p p^T`
+    /// ([`Inertia::transformed`] with `R = 1`).
+    #[inline(always)]
+    pub fn translated(&self, p: &Vec3) -> Inertia {
+        let (h0, h1, h2) = (self.h.x, self.h.y, self.h.z);
+        let (p0, p1, p2) = (p.x, p.y, p.z);
+        let m = self.mass;
+        let (mp0, mp1, mp2) = (m * p0, m * p1, m * p2);
+        let d = 2.0 * (h0 * p0 + h1 * p1 + h2 * p2) + mp0 * p0 + mp1 * p1 + mp2 * p2;
+        let i = &self.ibar;
+        let xx = i.m11 + d - 2.0 * h0 * p0 - mp0 * p0;
+        let yy = i.m22 + d - 2.0 * h1 * p1 - mp1 * p1;
+        let zz = i.m33 + d - 2.0 * h2 * p2 - mp2 * p2;
+        let xy = i.m12 - h0 * p1 - p0 * h1 - mp0 * p1;
+        let xz = i.m13 - h0 * p2 - p0 * h2 - mp0 * p2;
+        let yz = i.m23 - h1 * p2 - p1 * h2 - mp1 * p2;
+        Inertia {
+            mass: m,
+            h: Vec3::new(h0 + mp0, h1 + mp1, h2 + mp2),
+            ibar: Mat3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz),
         }
     }
 

@@ -5,12 +5,16 @@
 //! Storage order is Featherstone's: angular part first. Jacobians handed to users put
 //! the linear rows first, as the survey's (3); that reordering happens only there.
 
+mod axis_transform;
+mod coordinate_rotation;
 mod force;
 mod inertia;
 mod motion;
 mod sincos;
 mod transform;
 
+pub use axis_transform::AxisTransform;
+pub use coordinate_rotation::CoordinateRotation;
 pub use force::Force;
 pub use inertia::Inertia;
 pub use motion::Motion;

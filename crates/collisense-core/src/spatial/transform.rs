@@ -54,10 +54,15 @@ impl Transform {
     }
 
     /// URDF `rpy` convention: `R = Rz(yaw) * Ry(pitch) * Rx(roll)` (fixed axes x, y, z).
+    ///
+    /// An angle within 1e-12 rad of a multiple of pi/2 is taken as that exact quarter turn:
+    /// URDFs print pi/2 with 13 to 17 digits (`1.5707963267949` is 3.4e-14 short), and an
+    /// exact quarter turn keeps the rotation a signed permutation, whose zeros the dynamics
+    /// exploit (see `canonical_frames`). The change is below the file's own precision.
     pub fn from_xyz_rpy(xyz: Vec3, rpy: Vec3) -> Self {
-        let (sr, cr) = ComplexField::sin_cos(rpy.x);
-        let (sp, cp) = ComplexField::sin_cos(rpy.y);
-        let (sy, cy) = ComplexField::sin_cos(rpy.z);
+        let (sr, cr) = quarter_turn_sin_cos(rpy.x);
+        let (sp, cp) = quarter_turn_sin_cos(rpy.y);
+        let (sy, cy) = quarter_turn_sin_cos(rpy.z);
         let rot = Mat3::new(
             cy * cp,
             cy * sp * sr - sy * cr,
@@ -182,4 +187,19 @@ pub(crate) fn rodrigues(a: &Vec3, s: f64, c: f64) -> Mat3 {
         t * y * z + s * x,
         c + t * z * z,
     )
+}
+
+/// `(sin a, cos a)`, exact (0 and +-1) when `a` is within 1e-12 rad of a multiple of pi/2.
+fn quarter_turn_sin_cos(a: f64) -> (f64, f64) {
+    let k = ComplexField::round(a / core::f64::consts::FRAC_PI_2);
+    if (a - k * core::f64::consts::FRAC_PI_2).abs() <= 1e-12 && k.abs() < 1e6 {
+        match (k as i64).rem_euclid(4) {
+            0 => (0.0, 1.0),
+            1 => (1.0, 0.0),
+            2 => (0.0, -1.0),
+            _ => (-1.0, 0.0),
+        }
+    } else {
+        ComplexField::sin_cos(a)
+    }
 }

@@ -1,0 +1,128 @@
+//! Canonical body frames for the joint-space algorithms (crba): body `i`'s axes turned by
+//! its cumulative placement rotation `Q_i = Q_parent(i) R_placement,i`, so that every joint
+//! sits on a pure translation `Q_parent(i) p_i` and turns about `Q_i a_i`. Joint-space
+//! results (`M(q)`, RBDA Table 6.2) do not depend on the choice of body frames; these frames
+//! make them cheaper: behind URDF placements of zero and quarter turns, `Q_i` is a signed
+//! permutation, `Q_i a_i` stays a coordinate axis, and no placement rotation is left.
+
+use crate::model::{
+    JointType, RotAxis, inertia_times_subspace_with, subspace_dot_force_with, subspace_of,
+};
+use crate::spatial::{
+    AxisTransform, CoordinateRotation, Force, Inertia, Mat3, Motion, Transform, Vec3,
+};
+
+/// The model's joints in canonical body frames.
+#[derive(Clone, Debug)]
+pub(crate) struct CanonicalFrames<const N: usize> {
+    kind: [JointType; N],
+    /// `Q_i a_i`.
+    axis: [Vec3; N],
+    rot_axis: [RotAxis; N],
+    /// `Q_parent(i) p_i`.
+    trans: [Vec3; N],
+    /// Body `i`'s inertia in its canonical frame: `ibar' = Q_i ibar Q_i^T`, `h' = Q_i h`.
+    inertia: [Inertia; N],
+}
+
+impl<const N: usize> CanonicalFrames<N> {
+    /// No joints.
+    pub(crate) const EMPTY: Self = CanonicalFrames {
+        kind: [JointType::Revolute; N],
+        axis: [Vec3::new(0.0, 0.0, 1.0); N],
+        rot_axis: [RotAxis::General; N],
+        trans: [Vec3::new(0.0, 0.0, 0.0); N],
+        inertia: [Inertia::ZERO; N],
+    };
+
+    /// The canonical frames of the first `n` joints (parents before children).
+    pub(crate) fn of(
+        n: usize,
+        parent: &[Option<usize>; N],
+        kind: &[JointType; N],
+        axis: &[Vec3; N],
+        placement: &[Transform; N],
+        inertia: &[Inertia; N],
+    ) -> Self {
+        let mut c = Self::EMPTY;
+        let mut q = [Mat3::identity(); N];
+        for i in 0..n.min(N) {
+            let qp = match parent[i] {
+                Some(p) if p < i => q[p],
+                _ => Mat3::identity(),
+            };
+            q[i] = qp * placement[i].rot;
+            c.kind[i] = kind[i];
+            c.axis[i] = q[i] * axis[i];
+            c.rot_axis[i] = RotAxis::of(&c.axis[i]);
+            c.trans[i] = qp * placement[i].trans;
+            c.inertia[i] = Inertia {
+                mass: inertia[i].mass,
+                h: q[i] * inertia[i].h,
+                ibar: q[i] * inertia[i].ibar * q[i].transpose(),
+            };
+        }
+        c
+    }
+
+    /// Body `i`'s inertia in its canonical frame.
+    #[inline(always)]
+    pub(crate) fn inertia(&self, i: usize) -> &Inertia {
+        &self.inertia[i]
+    }
+
+    /// Joint `i`'s motion subspace in its canonical frame.
+    #[inline(always)]
+    pub(crate) fn motion_subspace(&self, i: usize) -> Motion {
+        subspace_of(self.kind[i], &self.axis[i])
+    }
+
+    /// `S_i^T f` in canonical frames.
+    #[inline(always)]
+    pub(crate) fn subspace_dot_force(&self, i: usize, f: &Force) -> f64 {
+        subspace_dot_force_with(self.kind[i], self.rot_axis[i], &self.axis[i], f)
+    }
+
+    /// `I S_i` in canonical frames.
+    #[inline(always)]
+    pub(crate) fn inertia_times_subspace(&self, i: usize, inertia: &Inertia) -> Force {
+        inertia_times_subspace_with(self.kind[i], self.rot_axis[i], &self.axis[i], inertia)
+    }
+
+    /// Every joint's pose between canonical frames at `q` into `out`: a rotation about a
+    /// coordinate axis (or none, for a prismatic joint) and a translation where the
+    /// canonical axis is a coordinate axis, dense otherwise.
+    pub(crate) fn joint_transforms(&self, n: usize, q: &[f64], out: &mut [AxisTransform; N]) {
+        const CHUNK: usize = 8;
+        let n = n.min(N).min(q.len());
+        let mut i = 0;
+        while i < n {
+            let m = (n - i).min(CHUNK);
+            let mut s = [0.0; CHUNK];
+            let mut c = [0.0; CHUNK];
+            crate::spatial::sin_cos_slice(&q[i..i + m], &mut s[..m], &mut c[..m]);
+            for k in 0..m {
+                let j = i + k;
+                out[j] = match self.kind[j] {
+                    JointType::Revolute => {
+                        match CoordinateRotation::about(&self.axis[j], s[k], c[k]) {
+                            Some(joint) => AxisTransform::Coordinate {
+                                joint,
+                                trans: self.trans[j],
+                            },
+                            None => AxisTransform::Dense(Transform::new(
+                                crate::spatial::transform_rodrigues(&self.axis[j], s[k], c[k]),
+                                self.trans[j],
+                            )),
+                        }
+                    }
+                    JointType::Prismatic => AxisTransform::Coordinate {
+                        joint: CoordinateRotation::Identity,
+                        trans: self.trans[j] + self.axis[j] * q[j],
+                    },
+                };
+            }
+            i += m;
+        }
+    }
+}
