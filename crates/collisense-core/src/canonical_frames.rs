@@ -65,6 +65,12 @@ impl<const N: usize> CanonicalFrames<N> {
         c
     }
 
+    /// Joint `i`'s unit axis in its canonical frame, `Q_i a_i`.
+    #[inline(always)]
+    pub(crate) fn axis(&self, i: usize) -> &Vec3 {
+        &self.axis[i]
+    }
+
     /// Body `i`'s inertia in its canonical frame.
     #[inline(always)]
     pub(crate) fn inertia(&self, i: usize) -> &Inertia {

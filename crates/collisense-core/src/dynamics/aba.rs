@@ -1,5 +1,5 @@
 use crate::model::{JointType, JointVector, Model};
-use crate::spatial::{Force, Mat3, Motion, Vec3, skew};
+use crate::spatial::{AxisTransform, Force, Mat3, Motion, Vec3, skew};
 use crate::workspace::Workspace;
 
 /// Articulated body algorithm: forward dynamics `qdd = (M + diag(armature))^-1 (tau - C qd - g)`
@@ -8,6 +8,9 @@ use crate::workspace::Workspace;
 /// The articulated inertias are kept as symmetric 3x3 blocks `IA = [A, B; B^T, C]` (angular,
 /// linear), and `X^T IA X` to the parent is a rotation followed by the origin shift
 /// `A' = A - B P + P B^T - P C P = A - B P - (B P)^T - P C P`, `B' = B + P C`, `C' = C` with `P = S(p)`.
+///
+/// Like [`crate::dynamics::crba`] it runs in canonical body frames (`qdd` does not depend on
+/// them), where a joint about a coordinate axis rotates the blocks with 4-product rotations.
 pub fn aba<'w, const N: usize>(
     model: &Model<N>,
     ws: &'w mut Workspace<N>,
@@ -16,10 +19,11 @@ pub fn aba<'w, const N: usize>(
     tau: &JointVector<N>,
 ) -> &'w JointVector<N> {
     let n = model.dof();
-    model.joint_transforms(q, &mut ws.li_m_i);
+    let frames = model.canonical();
+    frames.joint_transforms(n, q.as_slice(), &mut ws.li_x_i);
     for i in 0..n {
-        let x = ws.li_m_i[i];
-        let s = model.motion_subspace(i);
+        let x = ws.li_x_i[i];
+        let s = frames.motion_subspace(i);
         let v = match model.parent(i) {
             Some(p) => x.inv_act_motion(&ws.v[p]),
             None => Motion::ZERO,
@@ -27,20 +31,20 @@ pub fn aba<'w, const N: usize>(
         ws.v[i] = v;
         // c_i = v_i x S_i qd_i ; IA_i = I_i ; pA_i = v_i x* I_i v_i
         ws.c[i] = v.cross(&s) * qd[i];
-        let inertia = model.inertia(i);
+        let inertia = frames.inertia(i);
         let sh = skew(&inertia.h);
         ws.ia[i] = [inertia.ibar, sh, Mat3::identity() * inertia.mass];
         ws.fg[i] = v.cross_force(&inertia.mul_motion(&v));
     }
     for i in (0..n).rev() {
         let [a, b, c] = ws.ia[i];
-        let axis = *model.axis(i);
+        let axis = *frames.axis(i);
         // U_i = IA_i S_i ; D_i = S_i^T U_i + armature ; u_i = tau_i - S_i^T pA_i
         let u6 = match model.kind(i) {
             JointType::Revolute => Force::new(a * axis, b.tr_mul(&axis)),
             JointType::Prismatic => Force::new(b * axis, c * axis),
         };
-        let s = model.motion_subspace(i);
+        let s = frames.motion_subspace(i);
         let d = s.dot(&u6) + model.armature(i);
         let u = tau[i] - s.dot(&ws.fg[i]);
         ws.u6[i] = u6;
@@ -57,10 +61,20 @@ pub fn aba<'w, const N: usize>(
                 + Force::new(a * ci.w + b * ci.v, b.tr_mul(&ci.w) + c * ci.v)
                 + u6 * (u * inv_d);
             // X^T Ia X: rotate into the parent's axes, then shift the origin by p.
-            let x = &ws.li_m_i[i];
-            let (r, rt) = (x.rot, x.rot.transpose());
-            let (a, b, c) = (r * a * rt, r * b * rt, r * c * rt);
-            let pm = skew(&x.trans);
+            let x = &ws.li_x_i[i];
+            let (a, b, c, p_i) = match x {
+                AxisTransform::Coordinate { joint, trans } => (
+                    joint.congruence(&a),
+                    joint.congruence_general(&b),
+                    joint.congruence(&c),
+                    *trans,
+                ),
+                AxisTransform::Dense(x) => {
+                    let (r, rt) = (x.rot, x.rot.transpose());
+                    (r * a * rt, r * b * rt, r * c * rt, x.trans)
+                }
+            };
+            let pm = skew(&p_i);
             let pc = pm * c;
             let bp = b * pm;
             let a_parent = a - bp - bp.transpose() - pc * pm;
@@ -75,7 +89,7 @@ pub fn aba<'w, const N: usize>(
     }
     let a0 = Motion::new(Vec3::zeros(), -model.gravity());
     for i in 0..n {
-        let x = &ws.li_m_i[i];
+        let x = &ws.li_x_i[i];
         let a_parent = match model.parent(i) {
             Some(p) => x.inv_act_motion(&ws.a[p]),
             None => x.inv_act_motion(&a0),
@@ -83,7 +97,7 @@ pub fn aba<'w, const N: usize>(
         // a' = X a_parent + c_i ; qdd_i = (u_i - U_i^T a') / D_i ; a_i = a' + S_i qdd_i
         let a_prime = a_parent + ws.c[i];
         let qdd = (ws.uu[i] - ws.u6[i].dot(&a_prime)) / ws.d[i];
-        ws.a[i] = a_prime + model.motion_subspace(i) * qdd;
+        ws.a[i] = a_prime + frames.motion_subspace(i) * qdd;
         ws.qdd[i] = qdd;
     }
     &ws.qdd

@@ -116,6 +116,25 @@ impl CoordinateRotation {
         }
     }
 
+    /// `R M R^T` for any `M` (a coupling block of an articulated inertia).
+    #[inline(always)]
+    pub fn congruence_general(&self, m: &Mat3) -> Mat3 {
+        if let CoordinateRotation::Identity = self {
+            return *m;
+        }
+        // R M, column by column, then (R (R M)^T)^T.
+        let rm = Mat3::from_columns(&[
+            self.apply(&m.column(0).into_owned()),
+            self.apply(&m.column(1).into_owned()),
+            self.apply(&m.column(2).into_owned()),
+        ]);
+        Mat3::from_rows(&[
+            self.apply(&rm.row(0).transpose()).transpose(),
+            self.apply(&rm.row(1).transpose()).transpose(),
+            self.apply(&rm.row(2).transpose()).transpose(),
+        ])
+    }
+
     /// The full matrix `R`.
     pub fn matrix(&self) -> Mat3 {
         Mat3::from_columns(&[
@@ -155,6 +174,13 @@ mod tests {
                 assert!((r.matrix() - full).abs().max() < 1e-15);
                 assert!((r.apply(&v) - full * v).abs().max() < 1e-15);
                 assert!((r.apply_transpose(&v) - full.transpose() * v).abs().max() < 1e-15);
+                let any = Mat3::new(0.3, -1.0, 0.2, 0.5, 0.7, -0.4, 1.1, 0.05, -0.6);
+                assert!(
+                    (r.congruence_general(&any) - full * any * full.transpose())
+                        .abs()
+                        .max()
+                        < 1e-14
+                );
                 assert!(
                     (r.congruence(&sym) - full * sym * full.transpose())
                         .abs()
