@@ -6,7 +6,8 @@
 //! permutation, `Q_i a_i` stays a coordinate axis, and no placement rotation is left.
 
 use crate::model::{
-    JointType, RotAxis, inertia_times_subspace_with, subspace_dot_force_with, subspace_of,
+    JointType, RotAxis, add_along_axis_with, axis_dot_cross_with, axis_dot_with,
+    inertia_times_subspace_with, subspace_dot_force_with, subspace_of,
 };
 use crate::spatial::{
     AxisTransform, CoordinateRotation, Force, Inertia, Mat3, Motion, Transform, Vec3,
@@ -69,6 +70,24 @@ impl<const N: usize> CanonicalFrames<N> {
     #[inline(always)]
     pub(crate) fn axis(&self, i: usize) -> &Vec3 {
         &self.axis[i]
+    }
+
+    /// `a_i . v` for joint `i`'s canonical axis.
+    #[inline(always)]
+    pub(crate) fn axis_dot(&self, i: usize, v: &Vec3) -> f64 {
+        axis_dot_with(self.rot_axis[i], &self.axis[i], v)
+    }
+
+    /// `a_i . (u x w)` for joint `i`'s canonical axis.
+    #[inline(always)]
+    pub(crate) fn axis_dot_cross(&self, i: usize, u: &Vec3, w: &Vec3) -> f64 {
+        axis_dot_cross_with(self.rot_axis[i], &self.axis[i], u, w)
+    }
+
+    /// `v += a_i x` for joint `i`'s canonical axis.
+    #[inline(always)]
+    pub(crate) fn add_along_axis(&self, i: usize, v: &mut Vec3, x: f64) {
+        add_along_axis_with(self.rot_axis[i], &self.axis[i], v, x)
     }
 
     /// Body `i`'s inertia in its canonical frame.

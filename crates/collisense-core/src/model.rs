@@ -64,6 +64,29 @@ pub(crate) fn axis_dot_with(rot: RotAxis, axis: &Vec3, v: &Vec3) -> f64 {
     }
 }
 
+/// `a . (u x w)` for a unit axis `a` of class `rot` (one component of the cross product
+/// for a coordinate axis).
+#[inline(always)]
+pub(crate) fn axis_dot_cross_with(rot: RotAxis, axis: &Vec3, u: &Vec3, w: &Vec3) -> f64 {
+    match rot {
+        RotAxis::X(sg) => sg * (u.y * w.z - u.z * w.y),
+        RotAxis::Y(sg) => sg * (u.z * w.x - u.x * w.z),
+        RotAxis::Z(sg) => sg * (u.x * w.y - u.y * w.x),
+        RotAxis::General => axis.dot(&u.cross(w)),
+    }
+}
+
+/// `v += a x` for a unit axis `a` of class `rot` (one term for a coordinate axis).
+#[inline(always)]
+pub(crate) fn add_along_axis_with(rot: RotAxis, axis: &Vec3, v: &mut Vec3, x: f64) {
+    match rot {
+        RotAxis::X(sg) => v.x += sg * x,
+        RotAxis::Y(sg) => v.y += sg * x,
+        RotAxis::Z(sg) => v.z += sg * x,
+        RotAxis::General => *v += axis * x,
+    }
+}
+
 /// `S^T f` for the motion subspace of a joint (see [`Model::subspace_dot_force`]).
 #[inline(always)]
 pub(crate) fn subspace_dot_force_with(
@@ -369,12 +392,7 @@ impl<const N: usize> Model<N> {
     /// `v += a_i x` for joint `i`'s unit axis `a_i` (one term for a coordinate axis).
     #[inline(always)]
     pub fn add_along_axis(&self, i: usize, v: &mut Vec3, x: f64) {
-        match self.rot_axis[i] {
-            RotAxis::X(sg) => v.x += sg * x,
-            RotAxis::Y(sg) => v.y += sg * x,
-            RotAxis::Z(sg) => v.z += sg * x,
-            RotAxis::General => *v += self.axis[i] * x,
-        }
+        add_along_axis_with(self.rot_axis[i], &self.axis[i], v, x)
     }
 
     /// `I S_i`: the spatial force of the inertia `inertia` (in body `i`'s frame) moving along

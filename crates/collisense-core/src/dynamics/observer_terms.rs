@@ -21,6 +21,10 @@ pub struct ObserverTerms<'w, const N: usize> {
 /// `m_i` and first moment `h_i = sum m_j c_j`: the subtree's gravity wrench is
 /// `(h_i x a_g, m_i a_g)` with `a_g` the (negated) gravity in frame i, so
 /// `g_i = S_i^T (h_i x a_g, m_i a_g)`. `beta = g - C^T qd` (43) follows.
+///
+/// All three are joint-space quantities, so the pass runs in canonical body frames (see
+/// [`crate::dynamics::crba`]), where joints about coordinate axes rotate vectors with 4
+/// products instead of 9.
 pub fn observer_terms<'w, const N: usize>(
     model: &Model<N>,
     ws: &'w mut Workspace<N>,
@@ -28,26 +32,27 @@ pub fn observer_terms<'w, const N: usize>(
     qd: &JointVector<N>,
 ) -> ObserverTerms<'w, N> {
     let n = model.dof();
-    model.joint_transforms(q, &mut ws.li_m_i);
+    let frames = model.canonical();
+    frames.joint_transforms(n, q.as_slice(), &mut ws.li_x_i);
     let a0 = -model.gravity();
     let zero = Vec3::zeros();
     for i in 0..n {
-        let x = &ws.li_m_i[i];
+        let x = &ws.li_x_i[i];
         let (w_p, v_p, ag_p) = match model.parent(i) {
             Some(p) => (ws.v[p].w, ws.v[p].v, ws.a[p].v),
             None => (zero, zero, a0),
         };
         // v_i = X_i v_parent + S_i qd_i, X_i: w = R^T w', v = R^T (v' - p x w')
-        let mut w = x.rot.tr_mul(&w_p);
-        let mut v = x.rot.tr_mul(&(v_p - x.trans.cross(&w_p)));
+        let mut w = x.rotate_back(&w_p);
+        let mut v = x.rotate_back(&(v_p - x.translation().cross(&w_p)));
         match model.kind(i) {
-            JointType::Revolute => model.add_along_axis(i, &mut w, qd[i]),
-            JointType::Prismatic => model.add_along_axis(i, &mut v, qd[i]),
+            JointType::Revolute => frames.add_along_axis(i, &mut w, qd[i]),
+            JointType::Prismatic => frames.add_along_axis(i, &mut v, qd[i]),
         }
         ws.v[i] = Motion { w, v };
-        ws.a[i].v = x.rot.tr_mul(&ag_p);
+        ws.a[i].v = x.rotate_back(&ag_p);
         // H_i starts as I_i v_i = (ibar w + h x v, m v - h x w)
-        let b = model.inertia(i);
+        let b = frames.inertia(i);
         ws.f[i] = Force {
             n: b.ibar * w + b.h.cross(&v),
             f: v * b.mass - b.h.cross(&w),
@@ -63,15 +68,15 @@ pub fn observer_terms<'w, const N: usize>(
         let (p, ct, g) = match model.kind(i) {
             // S = (a, 0): v x S = (w x a, v x a); (v x S) . H = a . (n x w + f x v)
             JointType::Revolute => (
-                model.axis_dot(i, &h.n),
-                model.axis_dot(i, &(h.n.cross(&w) + h.f.cross(&v))),
-                model.axis_dot(i, &hs.cross(&ag)),
+                frames.axis_dot(i, &h.n),
+                frames.axis_dot_cross(i, &h.n, &w) + frames.axis_dot_cross(i, &h.f, &v),
+                frames.axis_dot_cross(i, &hs, &ag),
             ),
             // S = (0, a): v x S = (0, w x a); (v x S) . H = a . (f x w)
             JointType::Prismatic => (
-                model.axis_dot(i, &h.f),
-                model.axis_dot(i, &h.f.cross(&w)),
-                ms * model.axis_dot(i, &ag),
+                frames.axis_dot(i, &h.f),
+                frames.axis_dot_cross(i, &h.f, &w),
+                ms * frames.axis_dot(i, &ag),
             ),
         };
         ws.p[i] = p + model.armature(i) * qd[i];
@@ -79,12 +84,12 @@ pub fn observer_terms<'w, const N: usize>(
         ws.g[i] = g;
         if let Some(pa) = model.parent(i) {
             // Into the parent's frame: f' = R f, n' = R n + p x f'; h' = R h + m p.
-            let x = &ws.li_m_i[i];
-            let f = x.rot * h.f;
-            let nn = x.rot * h.n + x.trans.cross(&f);
+            let x = &ws.li_x_i[i];
+            let (r_p, f) = (x.translation(), x.rotate(&h.f));
+            let nn = x.rotate(&h.n) + r_p.cross(&f);
             ws.f[pa].f += f;
             ws.f[pa].n += nn;
-            ws.h_sub[pa] += x.rot * hs + x.trans * ms;
+            ws.h_sub[pa] += x.rotate(&hs) + r_p * ms;
             ws.m_sub[pa] += ms;
         }
     }

@@ -22,6 +22,33 @@ impl AxisTransform {
     /// The identity.
     pub const IDENTITY: AxisTransform = AxisTransform::Dense(Transform::IDENTITY);
 
+    /// `R v` (a vector from child to parent axes).
+    #[inline(always)]
+    pub fn rotate(&self, v: &Vec3) -> Vec3 {
+        match self {
+            AxisTransform::Coordinate { joint, .. } => joint.apply(v),
+            AxisTransform::Dense(x) => x.rot * v,
+        }
+    }
+
+    /// `R^T v` (a vector from parent to child axes).
+    #[inline(always)]
+    pub fn rotate_back(&self, v: &Vec3) -> Vec3 {
+        match self {
+            AxisTransform::Coordinate { joint, .. } => joint.apply_transpose(v),
+            AxisTransform::Dense(x) => x.rot.tr_mul(v),
+        }
+    }
+
+    /// The body origin `p` in the parent frame.
+    #[inline(always)]
+    pub fn translation(&self) -> &Vec3 {
+        match self {
+            AxisTransform::Coordinate { trans, .. } => trans,
+            AxisTransform::Dense(x) => &x.trans,
+        }
+    }
+
     /// Force from child to parent coordinates (Featherstone's `X^T f`): `f' = R f`,
     /// `n' = R n + p x f'`, as [`Transform::act_force`].
     #[inline(always)]
