@@ -169,10 +169,12 @@ impl<const N: usize> FirstOrderResidual<N> {
         }
     }
 
-    /// `phi = exp(-K T)`, recomputed only when the sample time changes.
+    /// `phi = exp(-K T)`, recomputed only when the sample time changes by more than 1e-9
+    /// of itself: timestamps of a steady clock differ by a rounding error from sample to
+    /// sample (`(t + T) - t != T`), and a cached `phi` is then off by at most 1e-9 K T.
     #[inline]
     fn update_phi(&mut self, n: usize, gain: &JointVector<N>, dt: f64) {
-        if dt != self.phi_dt {
+        if !((dt - self.phi_dt).abs() <= 1e-9 * dt) {
             for i in 0..n {
                 self.phi[i] = ComplexField::exp(-gain[i] * dt);
             }
