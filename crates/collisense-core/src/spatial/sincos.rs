@@ -74,8 +74,22 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 /// `sin` and `cos` of every entry of `q` into `s` and `c`.
 #[inline]
 pub fn sin_cos_slice(q: &[f64], s: &mut [f64], c: &mut [f64]) {
-    for ((x, s), c) in q.iter().zip(s.iter_mut()).zip(c.iter_mut()) {
-        (*s, *c) = kernel(*x);
+    const LANES: usize = 8;
+    if q.len() <= LANES {
+        // A fixed block of lanes, so that the kernel runs on vector registers.
+        let mut x = [0.0; LANES];
+        x[..q.len()].copy_from_slice(q);
+        let (mut sb, mut cb) = ([0.0; LANES], [0.0; LANES]);
+        for k in 0..LANES {
+            (sb[k], cb[k]) = kernel(x[k]);
+        }
+        let m = q.len().min(s.len()).min(c.len());
+        s[..m].copy_from_slice(&sb[..m]);
+        c[..m].copy_from_slice(&cb[..m]);
+    } else {
+        for ((x, s), c) in q.iter().zip(s.iter_mut()).zip(c.iter_mut()) {
+            (*s, *c) = kernel(*x);
+        }
     }
     for ((x, s), c) in q.iter().zip(s.iter_mut()).zip(c.iter_mut()) {
         if !(x.abs() < LIMIT) {
