@@ -172,10 +172,12 @@ fn fig15_16_detection_isolation_and_stop() {
 /// 0.5 Hz (the raw wrench carries K_O M times the velocity noise of the quantised,
 /// differentiated q^).
 ///
-/// Not reproduced with every effect on: the 0.5 N m link-side Coulomb friction and the
-/// 0.2 N m tau_J hysteresis act as external torques while the arm moves, and give about 3.8 %
-/// on f_z and 3 N on f_x/f_y even after the low pass (without the link friction: 2.1 % and
-/// 1.4 N). With ideal signals the same identification is within 0.11 % and 0.04 N
+/// Not reproduced with every effect on: the 0.5 N m link-side Coulomb friction (unknown to
+/// the monitor, sliding or stuck), the harmonic-drive ripple and the 0.2 N m tau_J
+/// hysteresis act as external torques, and give 4.9 % on f_z and 3.0 N on f_x/f_y even after
+/// the low pass (without the link friction: 2.1 % and 1.4 N; with no effect at all 0.9 % and
+/// 1.6 N, the payload's own inertial force along this path). With ideal signals on a slower
+/// motion the same identification is within 0.11 % and 0.04 N
 /// (monitors_paper::payload_of_2_4_kg_is_identified_during_motion).
 #[test]
 #[ignore = "Fig. 17 with every Sec. VII-B effect on is not reproduced (see the doc comment)"]
@@ -191,8 +193,9 @@ fn fig17_payload_identified_during_motion() {
 /// The survey's estimation error is (77), the distance between the line of action and the x_6
 /// axis at the solution: 0.42-1.16 cm measured; here it must stay within 1.2 cm. The distance
 /// of nu* to the true x_6,c is reported too: the 0.2 N m tau_J hysteresis lags the slowly
-/// applied load by 0.1 N m on every joint, about 2.6 % of the moment at 0.4 m, and the
-/// distance grows to 2.5 cm at 0.437 m.
+/// applied load by 0.1 N m on every joint, and links held by the 0.5 N m link friction
+/// take part of the load's moment on the friction instead of the joint torque; the distance
+/// grows to 5.9 cm at 0.437 m (1.6 cm without the link friction).
 #[test]
 fn fig19_contact_point_along_x6() {
     let r = report(experiments::fig19);
