@@ -1,7 +1,8 @@
-//! Canonical body frames for the joint-space algorithms (crba): body `i`'s axes turned by
+//! Canonical body frames for the joint-space algorithms (crba, aba, the fused pass of the
+//! momentum observer): body `i`'s axes turned by
 //! its cumulative placement rotation `Q_i = Q_parent(i) R_placement,i`, so that every joint
 //! sits on a pure translation `Q_parent(i) p_i` and turns about `Q_i a_i`. Joint-space
-//! results (`M(q)`, RBDA Table 6.2) do not depend on the choice of body frames; these frames
+//! results (`M(q)`, `qdd`, `p`, `C^T qd`, `g`) do not depend on the choice of body frames; these frames
 //! make them cheaper: behind URDF placements of zero and quarter turns, `Q_i` is a signed
 //! permutation, `Q_i a_i` stays a coordinate axis, and no placement rotation is left.
 
@@ -128,22 +129,30 @@ impl<const N: usize> CanonicalFrames<N> {
             crate::spatial::sin_cos_slice(&q[i..i + m], &mut s[..m], &mut c[..m]);
             for k in 0..m {
                 let j = i + k;
-                out[j] = match self.kind[j] {
-                    JointType::Revolute => {
-                        match CoordinateRotation::about(&self.axis[j], s[k], c[k]) {
-                            Some(joint) => AxisTransform::Coordinate {
-                                joint,
-                                trans: self.trans[j],
-                            },
-                            None => AxisTransform::Dense(Transform::new(
-                                crate::spatial::transform_rodrigues(&self.axis[j], s[k], c[k]),
-                                self.trans[j],
-                            )),
-                        }
+                let trans = self.trans[j];
+                let (sk, ck) = (s[k], c[k]);
+                out[j] = match (self.kind[j], self.rot_axis[j]) {
+                    (JointType::Revolute, RotAxis::X(sg)) => AxisTransform::Coordinate {
+                        joint: CoordinateRotation::X { s: sk * sg, c: ck },
+                        trans,
+                    },
+                    (JointType::Revolute, RotAxis::Y(sg)) => AxisTransform::Coordinate {
+                        joint: CoordinateRotation::Y { s: sk * sg, c: ck },
+                        trans,
+                    },
+                    (JointType::Revolute, RotAxis::Z(sg)) => AxisTransform::Coordinate {
+                        joint: CoordinateRotation::Z { s: sk * sg, c: ck },
+                        trans,
+                    },
+                    (JointType::Revolute, RotAxis::General) => {
+                        AxisTransform::Dense(Transform::new(
+                            crate::spatial::transform_rodrigues(&self.axis[j], sk, ck),
+                            trans,
+                        ))
                     }
-                    JointType::Prismatic => AxisTransform::Coordinate {
+                    (JointType::Prismatic, _) => AxisTransform::Coordinate {
                         joint: CoordinateRotation::Identity,
-                        trans: self.trans[j] + self.axis[j] * q[j],
+                        trans: trans + self.axis[j] * q[j],
                     },
                 };
             }

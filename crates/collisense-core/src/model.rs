@@ -101,7 +101,9 @@ pub(crate) fn subspace_dot_force_with(
     }
 }
 
-/// `I S` for the motion subspace of a joint (see [`Model::inertia_times_subspace`]).
+/// `I S`: the spatial force of the inertia `inertia` moving along a joint's motion subspace
+/// at unit rate, RBDA (2.63) with `v = S`: `(ibar a, a x h)` for a revolute joint, `(h x a,
+/// m a)` for a prismatic one, a coordinate axis read straight off the inertia.
 #[inline(always)]
 pub(crate) fn inertia_times_subspace_with(
     kind: JointType,
@@ -395,15 +397,6 @@ impl<const N: usize> Model<N> {
         add_along_axis_with(self.rot_axis[i], &self.axis[i], v, x)
     }
 
-    /// `I S_i`: the spatial force of the inertia `inertia` (in body `i`'s frame) moving along
-    /// joint `i`'s motion subspace at unit rate, RBDA (2.63) with `v = S_i`; for a revolute
-    /// joint `(ibar a, a x h)`, for a prismatic one `(h x a, m a)`, a coordinate axis taken
-    /// directly.
-    #[inline(always)]
-    pub fn inertia_times_subspace(&self, i: usize, inertia: &Inertia) -> Force {
-        inertia_times_subspace_with(self.kind[i], self.rot_axis[i], &self.axis[i], inertia)
-    }
-
     /// `S_i^T f`: the component of the spatial force `f` (in body `i`'s frame) along joint
     /// `i`'s motion subspace, RBDA (2.36), with the coordinate-axis case taken directly.
     #[inline(always)]
@@ -473,7 +466,7 @@ impl<const N: usize> Model<N> {
         }
     }
 
-    /// The joints in canonical body frames (for crba).
+    /// The joints in canonical body frames (for crba, aba and the fused pass).
     #[inline]
     pub(crate) fn canonical(&self) -> &CanonicalFrames<N> {
         &self.canonical

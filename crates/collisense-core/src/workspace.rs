@@ -12,7 +12,7 @@ use crate::spatial::{AxisTransform, Force, Inertia, Mat3, Mat6, Motion, Transfor
 pub struct Workspace<const N: usize> {
     /// Pose of body i in its parent body (`liMi`).
     pub(crate) li_m_i: [Transform; N],
-    /// The joint transforms between canonical body frames (crba).
+    /// The joint transforms between canonical body frames (crba, aba, the fused pass).
     pub(crate) li_x_i: [AxisTransform; N],
     /// For a joint on a root: the root's motion subspace in the joint's frame (crba).
     pub(crate) root_axis: [Motion; N],
