@@ -74,10 +74,9 @@ pub fn aba<'w, const N: usize>(
                     (r * a * rt, r * b * rt, r * c * rt, x.trans)
                 }
             };
-            let pm = skew(&p_i);
-            let pc = pm * c;
-            let bp = b * pm;
-            let a_parent = a - bp - bp.transpose() - pc * pm;
+            let pc = skew_mul(&p_i, &c);
+            let bp = mul_skew(&b, &p_i);
+            let a_parent = a - bp - bp.transpose() - mul_skew(&pc, &p_i);
             let b_parent = b + pc;
             let pa_parent = x.act_force(&pa);
             let ia = &mut ws.ia[p];
@@ -101,4 +100,24 @@ pub fn aba<'w, const N: usize>(
         ws.qdd[i] = qdd;
     }
     &ws.qdd
+}
+
+/// `S(p) M`, column by column: `p x m_k` for the k-th column `m_k` of `M`.
+#[inline(always)]
+fn skew_mul(p: &Vec3, m: &Mat3) -> Mat3 {
+    Mat3::from_columns(&[
+        p.cross(&m.column(0).into_owned()),
+        p.cross(&m.column(1).into_owned()),
+        p.cross(&m.column(2).into_owned()),
+    ])
+}
+
+/// `M S(p)`, row by row: row k is `-(p x m_k)` for the k-th row `m_k` of `M`.
+#[inline(always)]
+fn mul_skew(m: &Mat3, p: &Vec3) -> Mat3 {
+    Mat3::from_rows(&[
+        (m.row(0).transpose().cross(p)).transpose(),
+        (m.row(1).transpose().cross(p)).transpose(),
+        (m.row(2).transpose().cross(p)).transpose(),
+    ])
 }
