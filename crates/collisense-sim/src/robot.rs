@@ -429,7 +429,7 @@ impl<const N: usize> Simulator<N> {
             if changed {
                 continue;
             }
-            // Stuck joints whose holding impulse lambda = p* - M v exceeds the stiction slide.
+            // Stuck joints whose holding impulse lambda = p* - M v exceeds what stiction holds.
             let lambda = p_star - m * v;
             for i in 0..n {
                 if stuck[i] && lambda[i].abs() > h * hold[i] {
