@@ -1,6 +1,6 @@
 //! A Plücker transform whose rotation is about a coordinate axis (or none): a joint about x,
 //! y or z between canonical body frames. Forces and inertias then move to the parent with a
-//! fraction of the products of the dense [`Transform`] (RBDA Sec. 2.8).
+//! fraction of the products of the dense [`Transform`].
 
 use super::{CoordinateRotation, Force, Inertia, Motion, Transform, Vec3};
 

@@ -1,6 +1,6 @@
 //! Rotations about a coordinate axis (and the identity), applied with their sparsity: a
 //! joint about x, y or z. `R v` costs 4 products instead of 9, and `R S R^T` of a symmetric
-//! `S` 14 instead of 45 (RBDA Sec. 2.8, the rotation about one axis).
+//! `S` 14 instead of 45 (the rotations of Featherstone's `rotx`, `roty`, `rotz`).
 
 use super::{Mat3, Vec3};
 
