@@ -131,25 +131,14 @@ impl<const N: usize> CanonicalFrames<N> {
                 let j = i + k;
                 let trans = self.trans[j];
                 let (sk, ck) = (s[k], c[k]);
-                out[j] = match (self.kind[j], self.rot_axis[j]) {
-                    (JointType::Revolute, RotAxis::X(sg)) => AxisTransform::Coordinate {
-                        joint: CoordinateRotation::X { s: sk * sg, c: ck },
-                        trans,
-                    },
-                    (JointType::Revolute, RotAxis::Y(sg)) => AxisTransform::Coordinate {
-                        joint: CoordinateRotation::Y { s: sk * sg, c: ck },
-                        trans,
-                    },
-                    (JointType::Revolute, RotAxis::Z(sg)) => AxisTransform::Coordinate {
-                        joint: CoordinateRotation::Z { s: sk * sg, c: ck },
-                        trans,
-                    },
-                    (JointType::Revolute, RotAxis::General) => {
-                        AxisTransform::Dense(Transform::new(
-                            crate::spatial::transform_rodrigues(&self.axis[j], sk, ck),
-                            trans,
-                        ))
+                out[j] = match (self.kind[j], joint_rotation(self.rot_axis[j], sk, ck)) {
+                    (JointType::Revolute, Some(joint)) => {
+                        AxisTransform::Coordinate { joint, trans }
                     }
+                    (JointType::Revolute, None) => AxisTransform::Dense(Transform::new(
+                        crate::spatial::transform_rodrigues(&self.axis[j], sk, ck),
+                        trans,
+                    )),
                     (JointType::Prismatic, _) => AxisTransform::Coordinate {
                         joint: CoordinateRotation::Identity,
                         trans: trans + self.axis[j] * q[j],
@@ -158,5 +147,17 @@ impl<const N: usize> CanonicalFrames<N> {
             }
             i += m;
         }
+    }
+}
+
+/// The rotation by (sin `s`, cos `c`) about an axis of class `rot`, if it is a coordinate
+/// axis (its sign folded into `s`).
+#[inline(always)]
+fn joint_rotation(rot: RotAxis, s: f64, c: f64) -> Option<CoordinateRotation> {
+    match rot {
+        RotAxis::X(sg) => Some(CoordinateRotation::X { s: s * sg, c }),
+        RotAxis::Y(sg) => Some(CoordinateRotation::Y { s: s * sg, c }),
+        RotAxis::Z(sg) => Some(CoordinateRotation::Z { s: s * sg, c }),
+        RotAxis::General => None,
     }
 }

@@ -110,10 +110,17 @@ impl Inertia {
 
     /// The same body expressed in the parent frame of `x` (Featherstone's `X^T I X`):
     /// `h' = R h + m p`,
-    /// `ibar' = R ibar R^T + 2 (h'' . p) 1 - h'' p^T - p h''^T + m (|p|^2 1 - p p^T)`, `h'' = R h`.
+    /// `ibar' = R ibar R^T + 2 (h'' . p) 1 - h'' p^T - p h''^T + m (|p|^2 1 - p p^T)`, `h'' = R h`:
+    /// the rotation, then [`Inertia::translated`] by `p`.
     #[inline(always)]
     pub fn transformed(&self, x: &Transform) -> Inertia {
-        let r = &x.rot;
+        self.rotated_dense(&x.rot).translated(&x.trans)
+    }
+
+    /// The same body in axes rotated by any rotation `r`: `ibar' = R ibar R^T` (upper
+    /// triangle, mirrored), `h' = R h`.
+    #[inline(always)]
+    fn rotated_dense(&self, r: &Mat3) -> Inertia {
         let (r00, r01, r02) = (r.m11, r.m12, r.m13);
         let (r10, r11, r12) = (r.m21, r.m22, r.m23);
         let (r20, r21, r22) = (r.m31, r.m32, r.m33);
@@ -129,25 +136,16 @@ impl Inertia {
         let a20 = r20 * i00 + r21 * i01 + r22 * i02;
         let a21 = r20 * i01 + r21 * i11 + r22 * i12;
         let a22 = r20 * i02 + r21 * i12 + r22 * i22;
-        // R h, and the shift by p
-        let (h0, h1, h2) = (self.h.x, self.h.y, self.h.z);
-        let hr0 = r00 * h0 + r01 * h1 + r02 * h2;
-        let hr1 = r10 * h0 + r11 * h1 + r12 * h2;
-        let hr2 = r20 * h0 + r21 * h1 + r22 * h2;
-        let (p0, p1, p2) = (x.trans.x, x.trans.y, x.trans.z);
-        let m = self.mass;
-        let d = 2.0 * (hr0 * p0 + hr1 * p1 + hr2 * p2) + m * (p0 * p0 + p1 * p1 + p2 * p2);
-        // ibar' = A R^T + d 1 - hr p^T - p hr^T - m p p^T (upper triangle, mirrored)
-        let s = |u: f64, v: f64, hu: f64, hv: f64| -hu * v - u * hv - m * u * v;
-        let xx = a00 * r00 + a01 * r01 + a02 * r02 + d + s(p0, p0, hr0, hr0);
-        let yy = a10 * r10 + a11 * r11 + a12 * r12 + d + s(p1, p1, hr1, hr1);
-        let zz = a20 * r20 + a21 * r21 + a22 * r22 + d + s(p2, p2, hr2, hr2);
-        let xy = a00 * r10 + a01 * r11 + a02 * r12 + s(p0, p1, hr0, hr1);
-        let xz = a00 * r20 + a01 * r21 + a02 * r22 + s(p0, p2, hr0, hr2);
-        let yz = a10 * r20 + a11 * r21 + a12 * r22 + s(p1, p2, hr1, hr2);
+        // A R^T
+        let xx = a00 * r00 + a01 * r01 + a02 * r02;
+        let yy = a10 * r10 + a11 * r11 + a12 * r12;
+        let zz = a20 * r20 + a21 * r21 + a22 * r22;
+        let xy = a00 * r10 + a01 * r11 + a02 * r12;
+        let xz = a00 * r20 + a01 * r21 + a02 * r22;
+        let yz = a10 * r20 + a11 * r21 + a12 * r22;
         Inertia {
-            mass: m,
-            h: Vec3::new(hr0 + m * p0, hr1 + m * p1, hr2 + m * p2),
+            mass: self.mass,
+            h: r * self.h,
             ibar: Mat3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz),
         }
     }
