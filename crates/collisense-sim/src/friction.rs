@@ -57,19 +57,6 @@ impl FrictionModel {
         };
         self.coulomb + stribeck
     }
-
-    /// The friction torque opposing a motion at velocity `v != 0` (dissipative:
-    /// `tau_F(v) v >= 0`); at `v = 0` it is set-valued and this returns 0.
-    pub fn torque(&self, v: f64) -> f64 {
-        let sgn = if v > 0.0 {
-            1.0
-        } else if v < 0.0 {
-            -1.0
-        } else {
-            0.0
-        };
-        self.level(v) * sgn + self.viscous * v
-    }
 }
 
 /// The backward-Euler friction impulse on one velocity: with `v_free` the velocity the rest
