@@ -4,7 +4,7 @@
 //! normal contact law `f_n = max(0, K delta + D delta_dot)`, a pure force (62) on the robot.
 
 use collisense_core::spatial::{Mat3, Transform, Vec3};
-use collisense_core::{JointVector, Model, Workspace, dynamics};
+use collisense_core::{JointType, JointVector, Model, Workspace, dynamics};
 use collisense_model::{Robot, Shape};
 use parry3d_f64::math as pm;
 use parry3d_f64::query;
@@ -208,7 +208,13 @@ pub struct ContactWorld {
     pub contacts: Vec<ContactInfo>,
     forces_on_obstacles: Vec<Vec3>,
     gravity: Vec3,
+    /// From the last evaluation: how long no contact can begin ([`ContactWorld::free_time`]).
+    free_time: f64,
 }
+
+/// The gap every bounding-sphere pair must keep beyond the motion bound for
+/// [`ContactWorld::free_time`] to vouch for contact-free motion [m].
+pub const FREE_MARGIN: f64 = 5e-3;
 
 fn shape_of(s: &Shape) -> Option<(SharedShape, f64, Transform)> {
     // parry's cylinders and capsules lie along y, URDF's along z: turn them.
@@ -265,6 +271,7 @@ impl ContactWorld {
             contacts: Vec::new(),
             forces_on_obstacles: Vec::new(),
             gravity: *robot.model.gravity(),
+            free_time: 0.0,
         }
     }
 
@@ -280,6 +287,53 @@ impl ContactWorld {
         SharedShape::new(Cylinder::new(half_height, radius))
     }
 
+    /// How long after the last [`ContactWorld::evaluate`] no contact can begin, if every
+    /// point keeps within twice the speed it had then: the smallest gap between the bounding
+    /// spheres of a link shape and an obstacle, less [`FREE_MARGIN`], over twice the bound on
+    /// their closing speed. A point of a shape whose sphere has centre `c` and radius `r`
+    /// moves at most `sum_j |qd_j| (|c - o_j| + r)` with `o_j` the origin of joint `j`'s body
+    /// (each joint turns it about an axis through `o_j`), and an obstacle at its speed. Zero
+    /// while a shape is within the margin of an obstacle or a payload hangs on a rope (its
+    /// force acts at every instant); infinite with no obstacle. Closing the margin alone
+    /// within one 1 ms sample would take 1e4 m/s^2, so a caller that re-evaluates at least
+    /// once per sample misses no contact.
+    pub fn free_time(&self) -> f64 {
+        self.free_time
+    }
+
+    /// The bound of [`ContactWorld::free_time`] at the poses `poses` and joint speeds `qd`.
+    fn contact_free_time<const N: usize>(
+        &self,
+        model: &Model<N>,
+        poses: &[Transform; N],
+        qd: &JointVector<N>,
+    ) -> f64 {
+        let mut free = f64::INFINITY;
+        let n = model.dof();
+        for o in &self.obstacles {
+            if matches!(o.motion, Motion::Hanging { .. }) || o.shape.is_none() {
+                return 0.0;
+            }
+            for l in &self.links {
+                let c = poses[l.body] * l.placement;
+                let gap = (c.trans - o.position).norm() - l.bound - o.bound - FREE_MARGIN;
+                if gap <= 0.0 {
+                    return 0.0;
+                }
+                let mut speed = o.velocity.norm();
+                for (j, pose) in poses.iter().enumerate().take(n) {
+                    let lever = match model.kind(j) {
+                        JointType::Revolute => (c.trans - pose.trans).norm() + l.bound,
+                        JointType::Prismatic => 1.0,
+                    };
+                    speed += qd[j].abs() * lever;
+                }
+                free = free.min(gap / (2.0 * speed));
+            }
+        }
+        free
+    }
+
     /// Contact forces at robot state `x` with the obstacles where they are now: fills
     /// `contacts` and returns `tau_ext = sum_c J_c^T f_c` (6).
     pub fn evaluate<const N: usize>(
@@ -291,6 +345,7 @@ impl ContactWorld {
         self.contacts.clear();
         let mut tau = JointVector::<N>::zeros();
         if self.obstacles.is_empty() {
+            self.free_time = f64::INFINITY;
             return tau;
         }
         for f in &mut self.forces_on_obstacles {
@@ -298,6 +353,7 @@ impl ContactWorld {
         }
         dynamics::forward_kinematics(model, ws, &x.q);
         let poses = *ws.body_poses();
+        self.free_time = self.contact_free_time(model, &poses, &x.qd);
         for (k, o) in self.obstacles.iter().enumerate() {
             match o.motion {
                 Motion::Hanging {
@@ -387,6 +443,15 @@ impl ContactWorld {
             }
         }
         tau
+    }
+
+    /// No contact, as [`ContactWorld::evaluate`] would find while [`ContactWorld::free_time`]
+    /// vouches for it, at the cost of clearing the last evaluation's forces only.
+    pub fn clear(&mut self) {
+        self.contacts.clear();
+        for f in &mut self.forces_on_obstacles {
+            *f = Vec3::zeros();
+        }
     }
 
     /// Advances the obstacles by `dt` (semi-implicit Euler) under the reaction forces of the

@@ -426,6 +426,10 @@ struct Environment<const N: usize> {
     world: ContactWorld,
     loads: Vec<ScriptedLoad<N>>,
     t: f64,
+    /// Stage times before this need no contact query ([`ContactWorld::free_time`], at most
+    /// one sample ahead of the last query).
+    quiet_until: f64,
+    sample_period: f64,
 }
 
 impl<const N: usize> ExternalTorque<N> for Environment<N> {
@@ -433,10 +437,23 @@ impl<const N: usize> ExternalTorque<N> for Environment<N> {
         &mut self,
         model: &Model<N>,
         ws: &mut Workspace<N>,
-        _stage_t: f64,
+        stage_t: f64,
         x: &SimState<N>,
     ) -> JointVector<N> {
-        let mut tau = self.world.evaluate(model, ws, x);
+        let mut tau = if stage_t < self.quiet_until {
+            self.world.clear();
+            JointVector::zeros()
+        } else {
+            let tau = self.world.evaluate(model, ws, x);
+            // Re-queried at least once per sample: the bound holds for that long.
+            let free = self.world.free_time().min(self.sample_period);
+            self.quiet_until = if free > 0.0 {
+                stage_t + free * (1.0 - 1e-9)
+            } else {
+                f64::NEG_INFINITY
+            };
+            tau
+        };
         for l in &self.loads {
             // Switch on the step grid (the step's start time), with the optional ramp.
             if self.t >= l.start - 1e-12 && self.t < l.end - 1e-12 {
@@ -1032,6 +1049,8 @@ impl<const N: usize> Runner<N> {
                 world,
                 loads,
                 t: 0.0,
+                quiet_until: f64::NEG_INFINITY,
+                sample_period: ts,
             },
             surfaces,
             reaction,
@@ -1206,6 +1225,8 @@ impl<const N: usize> Runner<N> {
             }
             for s in 0..self.substeps {
                 self.env.t = t + s as f64 * h;
+                // One clock for the sample and its stages (not a sum of substeps).
+                self.sim.t = self.env.t;
                 self.sim.step(h, &tau_m, &mut self.env);
                 self.env.world.advance(h);
                 let x = self.sim.state;
