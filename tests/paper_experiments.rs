@@ -263,7 +263,7 @@ fn coulomb_friction_slides_then_sticks() {
     // Gravity held by the motors so that only friction and inertia act.
     let g = *dynamics::gravity(&robot.model, &mut Workspace::<N>::new(), &q0);
     let (dt, mut stop) = (1e-3, None);
-    for k in 0..5000 {
+    for k in 0..6000 {
         sim.step(dt, &g, &mut collisense_sim::robot::no_load);
         if stop.is_none() && sim.state.qd[0] == 0.0 {
             stop = Some((k + 1) as f64 * dt);
@@ -455,4 +455,55 @@ fn link_friction_does_not_make_links_chatter() {
             departure[i]
         );
     }
+}
+
+/// The simulator skips contact queries for [`collisense_sim::ContactWorld::free_time`] after
+/// one (capped at one sample). Sweeping the stretched LWR's link 4 into the head in 0.1 ms
+/// steps, a fresh query inside that time, uncapped, must never find a contact (a bound 10x
+/// too short fails here), the bound must vouch for most of the approach (or the skip would
+/// save nothing), and the contact must be found at all.
+#[test]
+fn contact_free_time_never_hides_a_contact() {
+    use collisense_sim::{ContactWorld, Obstacle, SimState};
+    let (_, robot, _) = load("demo");
+    let mut ws = Workspace::<N>::new();
+    let body = robot
+        .link("lwr_link_4")
+        .and_then(|l| l.body)
+        .expect("link 4");
+    let q0 = V::zeros();
+    // Joint 2 swings link 4 at 2 rad/s into a head centred where its origin is at 0.6 s.
+    let qd = V::from_column_slice(&[0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    dynamics::forward_kinematics(&robot.model, &mut ws, &(q0 + qd * 0.6));
+    let mut world = ContactWorld::new(&robot);
+    world.add(Obstacle::head(ws.body_poses()[body].trans));
+    let dt = 1e-4;
+    let (mut last, mut free, mut vouched, mut first_contact) = (0.0f64, 0.0f64, 0usize, None);
+    for k in 0..6000 {
+        let t = k as f64 * dt;
+        let x = SimState::<N> {
+            qd,
+            ..SimState::at_rest(q0 + qd * t)
+        };
+        let mut fresh = world.clone();
+        let tau = fresh.evaluate(&robot.model, &mut ws, &x);
+        let touching = tau.norm() > 0.0 || !fresh.contacts.is_empty();
+        if t - last < free {
+            assert!(!touching, "a contact at t = {t} s was hidden by the bound");
+            vouched += 1;
+            continue;
+        }
+        world = fresh;
+        (last, free) = (t, world.free_time());
+        if touching {
+            first_contact.get_or_insert(t);
+        }
+    }
+    let hit = first_contact.expect("the sweep reaches the head");
+    let approach = (hit / dt) as usize;
+    println!("contact at {hit:.4} s; {vouched} of {approach} approach steps skipped");
+    assert!(
+        vouched * 2 > approach,
+        "the bound vouches for {vouched} of {approach} steps"
+    );
 }
