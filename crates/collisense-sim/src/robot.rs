@@ -154,7 +154,8 @@ pub fn no_load<const N: usize>(
 /// A simulated robot: the true model, its joint parameters and the state.
 #[derive(Clone, Debug)]
 pub struct Simulator<const N: usize> {
-    /// The true dynamics model.
+    /// The true dynamics model (the friction impulse caches `M(q)` of it: build a new
+    /// simulator for another model).
     pub model: Model<N>,
     /// Joint parameters.
     pub params: JointParams<N>,
@@ -166,7 +167,14 @@ pub struct Simulator<const N: usize> {
     ws: Workspace<N>,
     /// Links that ended the last step stuck by friction.
     stuck: [bool; N],
+    /// `M(q)` for the friction impulse and the `q` it was computed at.
+    friction_inertia: Option<(JointVector<N>, SMatrix<f64, N, N>)>,
 }
+
+/// How far [rad] `q` may move before the inertia of the friction impulse is recomputed: it
+/// couples an impulse of `h (F_c + F_s)` per joint, so its relative error stays about
+/// `|dM/dq| 1e-3` of that.
+pub const FRICTION_INERTIA_TOLERANCE: f64 = 1e-3;
 
 impl<const N: usize> Simulator<N> {
     /// A robot at rest at `q0`.
@@ -180,6 +188,7 @@ impl<const N: usize> Simulator<N> {
             flexible,
             ws: Workspace::new(),
             stuck: [false; N],
+            friction_inertia: None,
         }
     }
 
@@ -373,7 +382,7 @@ impl<const N: usize> Simulator<N> {
         h: f64,
     ) -> Option<(JointVector<N>, [bool; N])> {
         let n = self.model.dof();
-        let m = *dynamics::crba(&self.model, &mut self.ws, q);
+        let m = self.friction_inertia(q);
         let p_star = m * v_star;
         let active: [bool; N] =
             core::array::from_fn(|i| i < n && !(laws[i][0].is_zero() && laws[i][1].is_zero()));
@@ -443,6 +452,18 @@ impl<const N: usize> Simulator<N> {
             }
         }
         Some((v, stuck))
+    }
+
+    /// `M(q)` as last computed within [`FRICTION_INERTIA_TOLERANCE`] of `q`, else anew.
+    fn friction_inertia(&mut self, q: &JointVector<N>) -> SMatrix<f64, N, N> {
+        if let Some((at, m)) = &self.friction_inertia {
+            if (q - at).amax() <= FRICTION_INERTIA_TOLERANCE {
+                return *m;
+            }
+        }
+        let m = *dynamics::crba(&self.model, &mut self.ws, q);
+        self.friction_inertia = Some((*q, m));
+        m
     }
 
     /// Mechanical energy of the robot: link kinetic + gravity potential, plus motor kinetic
