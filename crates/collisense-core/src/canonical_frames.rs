@@ -67,12 +67,6 @@ impl<const N: usize> CanonicalFrames<N> {
         c
     }
 
-    /// Joint `i`'s unit axis in its canonical frame, `Q_i a_i`.
-    #[inline(always)]
-    pub(crate) fn axis(&self, i: usize) -> &Vec3 {
-        &self.axis[i]
-    }
-
     /// `a_i . v` for joint `i`'s canonical axis.
     #[inline(always)]
     pub(crate) fn axis_dot(&self, i: usize, v: &Vec3) -> f64 {
@@ -89,6 +83,44 @@ impl<const N: usize> CanonicalFrames<N> {
     #[inline(always)]
     pub(crate) fn add_along_axis(&self, i: usize, v: &mut Vec3, x: f64) {
         add_along_axis_with(self.rot_axis[i], &self.axis[i], v, x)
+    }
+
+    /// `m += S_i x` for joint `i`'s canonical motion subspace.
+    #[inline(always)]
+    pub(crate) fn add_subspace(&self, i: usize, m: &mut Motion, x: f64) {
+        match self.kind[i] {
+            JointType::Revolute => self.add_along_axis(i, &mut m.w, x),
+            JointType::Prismatic => self.add_along_axis(i, &mut m.v, x),
+        }
+    }
+
+    /// `v x S_i` (motion cross product, RBDA (2.31)) for joint `i`'s canonical subspace:
+    /// `(w x a, v x a)` for a revolute joint, `(0, w x a)` for a prismatic one.
+    #[inline(always)]
+    pub(crate) fn cross_subspace(&self, i: usize, v: &Motion) -> Motion {
+        let (rot, a) = (self.rot_axis[i], &self.axis[i]);
+        match self.kind[i] {
+            JointType::Revolute => Motion::new(cross_axis(rot, a, &v.w), cross_axis(rot, a, &v.v)),
+            JointType::Prismatic => Motion::new(Vec3::zeros(), cross_axis(rot, a, &v.w)),
+        }
+    }
+
+    /// `IA S_i` for a spatial inertia in blocks `[A, B; B^T, C]` (angular, linear): `(A a,
+    /// B^T a)` for a revolute joint, `(B a, C a)` for a prismatic one; a column (or row) of
+    /// the blocks for a coordinate axis.
+    #[inline(always)]
+    pub(crate) fn blocks_times_subspace(&self, i: usize, ia: &[Mat3; 3]) -> Force {
+        let (rot, a) = (self.rot_axis[i], &self.axis[i]);
+        let [aa, bb, cc] = ia;
+        match self.kind[i] {
+            JointType::Revolute => Force::new(
+                mat_times_axis(rot, a, aa),
+                mat_times_axis(rot, a, &bb.transpose()),
+            ),
+            JointType::Prismatic => {
+                Force::new(mat_times_axis(rot, a, bb), mat_times_axis(rot, a, cc))
+            }
+        }
     }
 
     /// Body `i`'s inertia in its canonical frame.
@@ -159,5 +191,27 @@ fn joint_rotation(rot: RotAxis, s: f64, c: f64) -> Option<CoordinateRotation> {
         RotAxis::Y(sg) => Some(CoordinateRotation::Y { s: s * sg, c }),
         RotAxis::Z(sg) => Some(CoordinateRotation::Z { s: s * sg, c }),
         RotAxis::General => None,
+    }
+}
+
+/// `u x a` for a unit axis `a` of class `rot` (two terms for a coordinate axis).
+#[inline(always)]
+fn cross_axis(rot: RotAxis, a: &Vec3, u: &Vec3) -> Vec3 {
+    match rot {
+        RotAxis::X(sg) => Vec3::new(0.0, u.z * sg, -u.y * sg),
+        RotAxis::Y(sg) => Vec3::new(-u.z * sg, 0.0, u.x * sg),
+        RotAxis::Z(sg) => Vec3::new(u.y * sg, -u.x * sg, 0.0),
+        RotAxis::General => u.cross(a),
+    }
+}
+
+/// `m a` for a unit axis `a` of class `rot` (a column of `m` for a coordinate axis).
+#[inline(always)]
+fn mat_times_axis(rot: RotAxis, a: &Vec3, m: &Mat3) -> Vec3 {
+    match rot {
+        RotAxis::X(sg) => Vec3::new(m.m11, m.m21, m.m31) * sg,
+        RotAxis::Y(sg) => Vec3::new(m.m12, m.m22, m.m32) * sg,
+        RotAxis::Z(sg) => Vec3::new(m.m13, m.m23, m.m33) * sg,
+        RotAxis::General => m * a,
     }
 }

@@ -1,4 +1,4 @@
-use crate::model::{JointType, JointVector, Model};
+use crate::model::{JointVector, Model};
 use crate::spatial::{AxisTransform, Force, Mat3, Motion, Vec3, skew};
 use crate::workspace::Workspace;
 
@@ -23,14 +23,14 @@ pub fn aba<'w, const N: usize>(
     frames.joint_transforms(n, q.as_slice(), &mut ws.li_x_i);
     for i in 0..n {
         let x = ws.li_x_i[i];
-        let s = frames.motion_subspace(i);
-        let v = match model.parent(i) {
+        let mut v = match model.parent(i) {
             Some(p) => x.inv_act_motion(&ws.v[p]),
             None => Motion::ZERO,
-        } + s * qd[i];
+        };
+        frames.add_subspace(i, &mut v, qd[i]);
         ws.v[i] = v;
         // c_i = v_i x S_i qd_i ; IA_i = I_i ; pA_i = v_i x* I_i v_i
-        ws.c[i] = v.cross(&s) * qd[i];
+        ws.c[i] = frames.cross_subspace(i, &v) * qd[i];
         let inertia = frames.inertia(i);
         let sh = skew(&inertia.h);
         ws.ia[i] = [inertia.ibar, sh, Mat3::identity() * inertia.mass];
@@ -38,24 +38,20 @@ pub fn aba<'w, const N: usize>(
     }
     for i in (0..n).rev() {
         let [a, b, c] = ws.ia[i];
-        let axis = *frames.axis(i);
         // U_i = IA_i S_i ; D_i = S_i^T U_i + armature ; u_i = tau_i - S_i^T pA_i
-        let u6 = match model.kind(i) {
-            JointType::Revolute => Force::new(a * axis, b.tr_mul(&axis)),
-            JointType::Prismatic => Force::new(b * axis, c * axis),
-        };
-        let s = frames.motion_subspace(i);
-        let d = s.dot(&u6) + model.armature(i);
-        let u = tau[i] - s.dot(&ws.fg[i]);
+        let u6 = frames.blocks_times_subspace(i, &ws.ia[i]);
+        let d = frames.subspace_dot_force(i, &u6) + model.armature(i);
+        let u = tau[i] - frames.subspace_dot_force(i, &ws.fg[i]);
         ws.u6[i] = u6;
         ws.d[i] = d;
         ws.uu[i] = u;
         if let Some(p) = model.parent(i) {
             // Ia = IA - U U^T / D ; pa = pA + Ia c + U u / D
             let inv_d = 1.0 / d;
-            let a = a - u6.n * u6.n.transpose() * inv_d;
-            let b = b - u6.n * u6.f.transpose() * inv_d;
-            let c = c - u6.f * u6.f.transpose() * inv_d;
+            let (un, uf) = (u6.n * inv_d, u6.f * inv_d);
+            let a = a - un * u6.n.transpose();
+            let b = b - un * u6.f.transpose();
+            let c = c - uf * u6.f.transpose();
             let ci = ws.c[i];
             let pa = ws.fg[i]
                 + Force::new(a * ci.w + b * ci.v, b.tr_mul(&ci.w) + c * ci.v)
@@ -96,7 +92,9 @@ pub fn aba<'w, const N: usize>(
         // a' = X a_parent + c_i ; qdd_i = (u_i - U_i^T a') / D_i ; a_i = a' + S_i qdd_i
         let a_prime = a_parent + ws.c[i];
         let qdd = (ws.uu[i] - ws.u6[i].dot(&a_prime)) / ws.d[i];
-        ws.a[i] = a_prime + frames.motion_subspace(i) * qdd;
+        let mut a = a_prime;
+        frames.add_subspace(i, &mut a, qdd);
+        ws.a[i] = a;
         ws.qdd[i] = qdd;
     }
     &ws.qdd
