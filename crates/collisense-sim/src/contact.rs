@@ -47,6 +47,32 @@ pub struct LinkShape {
     pub shape: SharedShape,
     /// Radius of a sphere around the shape's origin that holds it (broad phase).
     pub bound: f64,
+    /// Per joint that moves the shape, a bound on the distance of its points from that
+    /// joint's axis: the lengths of the placements between them plus the shape's offset and
+    /// `bound` (a constant while only revolute joints lie between). `None` with a prismatic
+    /// joint on the way.
+    pub levers: Option<Vec<(usize, f64)>>,
+}
+
+/// The lever bounds of [`LinkShape::levers`] for a shape at `placement` on `body`.
+fn levers<const N: usize>(
+    model: &Model<N>,
+    body: usize,
+    placement: &Transform,
+    bound: f64,
+) -> Option<Vec<(usize, f64)>> {
+    let mut out = Vec::new();
+    let mut reach = placement.trans.norm() + bound;
+    let mut j = Some(body);
+    while let Some(k) = j {
+        if model.kind(k) == JointType::Prismatic {
+            return None;
+        }
+        out.push((k, reach));
+        reach += model.placement(k).trans.norm();
+        j = model.parent(k);
+    }
+    Some(out)
 }
 
 /// Obstacle dynamics.
@@ -257,11 +283,13 @@ impl ContactWorld {
             .filter_map(|c| {
                 let body = c.body?;
                 let (shape, bound, turn) = shape_of(&c.shape)?;
+                let placement = c.placement * turn;
                 Some(LinkShape {
                     body,
-                    placement: c.placement * turn,
+                    placement,
                     shape,
                     bound,
+                    levers: levers(&robot.model, body, &placement, bound),
                 })
             })
             .collect();
@@ -321,12 +349,21 @@ impl ContactWorld {
                     return 0.0;
                 }
                 let mut speed = o.velocity.norm();
-                for (j, pose) in poses.iter().enumerate().take(n) {
-                    let lever = match model.kind(j) {
-                        JointType::Revolute => (c.trans - pose.trans).norm() + l.bound,
-                        JointType::Prismatic => 1.0,
-                    };
-                    speed += qd[j].abs() * lever;
+                match &l.levers {
+                    Some(levers) => {
+                        for &(j, lever) in levers {
+                            speed += qd[j].abs() * lever;
+                        }
+                    }
+                    None => {
+                        for (j, pose) in poses.iter().enumerate().take(n) {
+                            let lever = match model.kind(j) {
+                                JointType::Revolute => (c.trans - pose.trans).norm() + l.bound,
+                                JointType::Prismatic => 1.0,
+                            };
+                            speed += qd[j].abs() * lever;
+                        }
+                    }
                 }
                 free = free.min(gap / (2.0 * speed));
             }
