@@ -174,9 +174,12 @@ fn fig15_16_detection_isolation_and_stop() {
 ///
 /// Not reproduced with every effect on: the 0.5 N m link-side Coulomb friction (unknown to
 /// the monitor, sliding or stuck), the harmonic-drive ripple and the 0.2 N m tau_J
-/// hysteresis act as external torques, and give 4.9 % on f_z and 3.0 N on f_x/f_y even after
+/// hysteresis act as external torques, and give 4.9 % on f_z and 3.1 N on f_x/f_y even after
 /// the low pass (without the link friction: 2.1 % and 1.4 N; with no effect at all 0.9 % and
-/// 1.6 N, the payload's own inertial force along this path). With ideal signals on a slower
+/// 1.6 N, the payload's own inertial force along this path). The link friction alone, 0.5 N m
+/// against the motion of each sliding joint put through the same virtual wrist sensor, sets
+/// a floor of 0.65 N on f_z (2.8 %) and 2.9 N on f_x/f_y (the report's last row): the
+/// targets cannot be met with it on. With ideal signals on a slower
 /// motion the same identification is within 0.11 % and 0.04 N
 /// (monitors_paper::payload_of_2_4_kg_is_identified_during_motion).
 #[test]

@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 
-use collisense_core::identification::DampingConfig;
+use collisense_core::identification::{DampingConfig, virtual_wrist_sensor};
 use collisense_core::isolation::{Surface, line_of_action, wrench_at_link};
 use collisense_core::spatial::Vec3;
 use collisense_core::{JointVector, Workspace, dynamics};
@@ -799,8 +799,37 @@ pub fn fig15_16(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
 /// [Fig. 17] The 2.4 kg payload identified during motion with the sensor effects on.
 pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     let (sc, robot, file) = src.load("fig17_payload")?;
+    let flange = robot.link("lwr_flange").cloned();
+    let model = robot.model.clone();
     let (_, s) = run(&sc, robot, &file)?;
     let fz = -2.4 * 9.81;
+    // The floor the unmodelled link friction sets: its torque on the sliding joints alone,
+    // 0.5 N m against the true motion, through the same virtual wrist sensor (61)/(66).
+    let mut ws = Workspace::<N>::new();
+    let mut floor = |x: &RunSample<N>| -> Option<Vec3> {
+        let f = flange.as_ref()?;
+        let tau_f = x.truth.state.qd.map(|v| {
+            if v.abs() > 1e-4 {
+                -0.5 * v.signum()
+            } else {
+                0.0
+            }
+        });
+        let cfg = DampingConfig::default();
+        let w = virtual_wrist_sensor(
+            &model,
+            &mut ws,
+            &x.measured.q,
+            f.body?,
+            &f.placement,
+            &tau_f,
+            None,
+            &cfg,
+        )
+        .ok()?;
+        Some(w.0.force)
+    };
+    let (mut floor_f, mut floor_xy, mut floor_z): (Option<Vec3>, f64, f64) = (None, 0.0, 0.0);
     // The identified wrench low-passed at 0.5 Hz, as one reads a constant force.
     let a = (-core::f64::consts::TAU * 0.5 * 1e-3f64).exp();
     let mut f: Option<Vec3> = None;
@@ -812,6 +841,14 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         };
         let ff = f.map_or(w.force, |f| f * a + w.force * (1.0 - a));
         f = Some(ff);
+        if let Some(e) = floor(x) {
+            let fl = floor_f.map_or(e, |f| f * a + e * (1.0 - a));
+            floor_f = Some(fl);
+            if x.measured.t >= 2.0 {
+                floor_xy = floor_xy.max(fl.x.abs()).max(fl.y.abs());
+                floor_z = floor_z.max(fl.z.abs());
+            }
+        }
         filtered.push((x.measured.t, ff, w.force));
         if x.measured.t >= 2.0 {
             ez = ez.max((ff.z - fz).abs());
@@ -847,7 +884,15 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
             format!("{exy:.3}"),
             format!("{raw_xy:.2}"),
         ]),
+        row(&[
+            "floor from the 0.5 N m link friction alone, f_z / f_x, f_y [N]".into(),
+            "-".into(),
+            format!("{floor_z:.3} / {floor_xy:.3}"),
+            "-".into(),
+        ]),
     ];
+    r.metric("friction_floor_z", floor_z);
+    r.metric("friction_floor_xy", floor_xy);
     r.metric("samples", n as f64);
     r.metric("fz_error", ez);
     r.metric("fxy_error", exy);
