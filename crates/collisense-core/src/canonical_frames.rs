@@ -23,6 +23,8 @@ pub(crate) struct CanonicalFrames<const N: usize> {
     rot_axis: [RotAxis; N],
     /// `Q_parent(i) p_i`.
     trans: [Vec3; N],
+    /// Its class: zero, along a coordinate axis, or any.
+    trans_axis: [TransAxis; N],
     /// Body `i`'s inertia in its canonical frame: `ibar' = Q_i ibar Q_i^T`, `h' = Q_i h`.
     inertia: [Inertia; N],
 }
@@ -34,6 +36,7 @@ impl<const N: usize> CanonicalFrames<N> {
         axis: [Vec3::new(0.0, 0.0, 1.0); N],
         rot_axis: [RotAxis::General; N],
         trans: [Vec3::new(0.0, 0.0, 0.0); N],
+        trans_axis: [TransAxis::Zero; N],
         inertia: [Inertia::ZERO; N],
     };
 
@@ -58,6 +61,7 @@ impl<const N: usize> CanonicalFrames<N> {
             c.axis[i] = q[i] * axis[i];
             c.rot_axis[i] = RotAxis::of(&c.axis[i]);
             c.trans[i] = qp * placement[i].trans;
+            c.trans_axis[i] = TransAxis::of(&c.trans[i]);
             c.inertia[i] = Inertia {
                 mass: inertia[i].mass,
                 h: q[i] * inertia[i].h,
@@ -121,6 +125,12 @@ impl<const N: usize> CanonicalFrames<N> {
                 Force::new(mat_times_axis(rot, a, bb), mat_times_axis(rot, a, cc))
             }
         }
+    }
+
+    /// The class of joint `i`'s canonical translation `Q_parent(i) p_i`.
+    #[inline(always)]
+    pub(crate) fn trans_axis(&self, i: usize) -> TransAxis {
+        self.trans_axis[i]
     }
 
     /// Body `i`'s inertia in its canonical frame.
@@ -213,5 +223,40 @@ fn mat_times_axis(rot: RotAxis, a: &Vec3, m: &Mat3) -> Vec3 {
         RotAxis::Y(sg) => Vec3::new(m.m12, m.m22, m.m32) * sg,
         RotAxis::Z(sg) => Vec3::new(m.m13, m.m23, m.m33) * sg,
         RotAxis::General => m * a,
+    }
+}
+
+/// A translation `p` by its class: zero, `t e_k` along a coordinate axis, or any. URDF
+/// offsets along one axis stay so in canonical frames, and `S(p)` then has two entries.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum TransAxis {
+    Zero,
+    X(f64),
+    Y(f64),
+    Z(f64),
+    General,
+}
+
+impl TransAxis {
+    fn of(p: &Vec3) -> Self {
+        match (p.x, p.y, p.z) {
+            (0.0, 0.0, 0.0) => TransAxis::Zero,
+            (x, 0.0, 0.0) => TransAxis::X(x),
+            (0.0, y, 0.0) => TransAxis::Y(y),
+            (0.0, 0.0, z) => TransAxis::Z(z),
+            _ => TransAxis::General,
+        }
+    }
+
+    /// `p x w`.
+    #[inline(always)]
+    pub(crate) fn cross(self, p: &Vec3, w: &Vec3) -> Vec3 {
+        match self {
+            TransAxis::Zero => Vec3::zeros(),
+            TransAxis::X(t) => Vec3::new(0.0, -w.z * t, w.y * t),
+            TransAxis::Y(t) => Vec3::new(w.z * t, 0.0, -w.x * t),
+            TransAxis::Z(t) => Vec3::new(-w.y * t, w.x * t, 0.0),
+            TransAxis::General => p.cross(w),
+        }
     }
 }

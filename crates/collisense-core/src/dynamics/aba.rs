@@ -1,3 +1,4 @@
+use crate::canonical_frames::TransAxis;
 use crate::model::{JointVector, Model};
 use crate::spatial::{AxisTransform, Force, Mat3, Motion, Vec3, skew};
 use crate::workspace::Workspace;
@@ -24,7 +25,7 @@ pub fn aba<'w, const N: usize>(
     for i in 0..n {
         let x = ws.li_x_i[i];
         let mut v = match model.parent(i) {
-            Some(p) => x.inv_act_motion(&ws.v[p]),
+            Some(p) => inv_act_motion(&x, frames.trans_axis(i), &ws.v[p]),
             None => Motion::ZERO,
         };
         frames.add_subspace(i, &mut v, qd[i]);
@@ -58,23 +59,24 @@ pub fn aba<'w, const N: usize>(
                 + u6 * (u * inv_d);
             // X^T Ia X: rotate into the parent's axes, then shift the origin by p.
             let x = &ws.li_x_i[i];
-            let (a, b, c, p_i) = match x {
-                AxisTransform::Coordinate { joint, trans } => (
-                    joint.congruence(&a),
-                    joint.congruence_general(&b),
-                    joint.congruence(&c),
-                    *trans,
-                ),
+            let ta = frames.trans_axis(i);
+            let (a, b, c, pa_parent) = match x {
+                AxisTransform::Coordinate { joint, trans } => {
+                    let f = joint.apply(&pa.f);
+                    let n = joint.apply(&pa.n) + ta.cross(trans, &f);
+                    (
+                        joint.congruence(&a),
+                        joint.congruence_general(&b),
+                        joint.congruence(&c),
+                        Force { n, f },
+                    )
+                }
                 AxisTransform::Dense(x) => {
                     let (r, rt) = (x.rot, x.rot.transpose());
-                    (r * a * rt, r * b * rt, r * c * rt, x.trans)
+                    (r * a * rt, r * b * rt, r * c * rt, x.act_force(&pa))
                 }
             };
-            let pc = skew_mul(&p_i, &c);
-            let bp = mul_skew(&b, &p_i);
-            let a_parent = a - bp - bp.transpose() - mul_skew(&pc, &p_i);
-            let b_parent = b + pc;
-            let pa_parent = x.act_force(&pa);
+            let (a_parent, b_parent) = shift_origin(ta, x.translation(), &a, &b, &c);
             let ia = &mut ws.ia[p];
             ia[0] += a_parent;
             ia[1] += b_parent;
@@ -86,8 +88,8 @@ pub fn aba<'w, const N: usize>(
     for i in 0..n {
         let x = &ws.li_x_i[i];
         let a_parent = match model.parent(i) {
-            Some(p) => x.inv_act_motion(&ws.a[p]),
-            None => x.inv_act_motion(&a0),
+            Some(p) => inv_act_motion(x, frames.trans_axis(i), &ws.a[p]),
+            None => inv_act_motion(x, frames.trans_axis(i), &a0),
         };
         // a' = X a_parent + c_i ; qdd_i = (u_i - U_i^T a') / D_i ; a_i = a' + S_i qdd_i
         let a_prime = a_parent + ws.c[i];
@@ -98,6 +100,75 @@ pub fn aba<'w, const N: usize>(
         ws.qdd[i] = qdd;
     }
     &ws.qdd
+}
+
+/// `X m` (parent to child), as [`AxisTransform::inv_act_motion`], with `p x w` by the class
+/// of the translation.
+#[inline(always)]
+fn inv_act_motion(x: &AxisTransform, ta: TransAxis, m: &Motion) -> Motion {
+    match x {
+        AxisTransform::Coordinate { joint, trans } => Motion {
+            w: joint.apply_transpose(&m.w),
+            v: joint.apply_transpose(&(m.v - ta.cross(trans, &m.w))),
+        },
+        AxisTransform::Dense(x) => x.inv_act_motion(m),
+    }
+}
+
+/// The origin shift of an articulated inertia `[A, B; B^T, C]` by `p` (blocks already in the
+/// parent's axes): `A' = A - B P - (B P)^T - P C P`, `B' = B + P C` with `P = S(p)`. Nothing for
+/// `p = 0`; for `p = t e_k`, `P` has the two entries `P_ij = -t`, `P_ji = t` ((i, j, k) cyclic).
+#[inline(always)]
+fn shift_origin(ta: TransAxis, p: &Vec3, a: &Mat3, b: &Mat3, c: &Mat3) -> (Mat3, Mat3) {
+    match ta {
+        TransAxis::Zero => (*a, *b),
+        TransAxis::X(t) => shift_along::<1, 2>(t, a, b, c),
+        TransAxis::Y(t) => shift_along::<2, 0>(t, a, b, c),
+        TransAxis::Z(t) => shift_along::<0, 1>(t, a, b, c),
+        TransAxis::General => {
+            let pc = skew_mul(p, c);
+            let bp = mul_skew(b, p);
+            (a - bp - bp.transpose() - mul_skew(&pc, p), b + pc)
+        }
+    }
+}
+
+/// [`shift_origin`] for `p = t e_k`, `(I, J, k)` cyclic: `(B P)_{rI} = t B_{rJ}`, `(B P)_{rJ} = -t B_{rI}`; `P C P`
+/// has `-t^2 C_JJ`, `t^2 C_JI`, `t^2 C_IJ`, `-t^2 C_II` at `II`, `IJ`, `JI`, `JJ`; `P C` has rows
+/// `-t C_J.` and `t C_I.` at `I` and `J`.
+#[inline(always)]
+fn shift_along<const I: usize, const J: usize>(
+    t: f64,
+    a: &Mat3,
+    b: &Mat3,
+    c: &Mat3,
+) -> (Mat3, Mat3) {
+    let bp = |r: usize, col: usize| -> f64 {
+        if col == I {
+            t * b[(r, J)]
+        } else if col == J {
+            -t * b[(r, I)]
+        } else {
+            0.0
+        }
+    };
+    let mut a2 = *a;
+    for r in 0..3 {
+        for col in 0..3 {
+            a2[(r, col)] -= bp(r, col) + bp(col, r);
+        }
+    }
+    let t2 = t * t;
+    a2[(I, I)] += t2 * c[(J, J)];
+    a2[(J, J)] += t2 * c[(I, I)];
+    a2[(I, J)] -= t2 * c[(J, I)];
+    a2[(J, I)] -= t2 * c[(I, J)];
+    let mut b2 = *b;
+    for col in 0..3 {
+        b2[(I, col)] -= t * c[(J, col)];
+        b2[(J, col)] += t * c[(I, col)];
+    }
+    (a2, b2)
 }
 
 /// `S(p) M`, column by column: `p x m_k` for the k-th column `m_k` of `M`.
