@@ -316,8 +316,9 @@ impl ContactWorld {
     }
 
     /// How long after the last [`ContactWorld::evaluate`] no contact can begin, if every
-    /// point keeps within twice the speed it had then: the smallest gap between the bounding
-    /// spheres of a link shape and an obstacle, less [`FREE_MARGIN`], over twice the bound on
+    /// point keeps within twice the speed it had then: the smallest gap between a link shape
+    /// and an obstacle (their bounding spheres', or the shapes' own distance where the spheres
+    /// come within the margin), less [`FREE_MARGIN`], over twice the bound on
     /// their closing speed. A point of a shape whose sphere has centre `c` and radius `r`
     /// moves at most `sum_j |qd_j| (|c - o_j| + r)` with `o_j` the origin of joint `j`'s body
     /// (each joint turns it about an axis through `o_j`), and an obstacle at its speed. Zero
@@ -339,12 +340,28 @@ impl ContactWorld {
         let mut free = f64::INFINITY;
         let n = model.dof();
         for o in &self.obstacles {
-            if matches!(o.motion, Motion::Hanging { .. }) || o.shape.is_none() {
+            let Some(shape) = o
+                .shape
+                .as_ref()
+                .filter(|_| !matches!(o.motion, Motion::Hanging { .. }))
+            else {
                 return 0.0;
-            }
+            };
+            let obstacle_pose = pose(&Transform::new(o.rotation, o.position));
             for l in &self.links {
                 let c = poses[l.body] * l.placement;
-                let gap = (c.trans - o.position).norm() - l.bound - o.bound - FREE_MARGIN;
+                let mut gap = (c.trans - o.position).norm() - l.bound - o.bound;
+                if gap <= FREE_MARGIN {
+                    // The spheres are near: the distance between the shapes themselves.
+                    gap = query::distance(
+                        &pose(&c),
+                        l.shape.as_ref(),
+                        &obstacle_pose,
+                        shape.as_ref(),
+                    )
+                    .map_or(0.0, |d| d.distance);
+                }
+                let gap = gap - FREE_MARGIN;
                 if gap <= 0.0 {
                     return 0.0;
                 }
