@@ -1,6 +1,7 @@
 //! Sensor nonidealities of the survey's Sec. VII-B, each switchable alone (Fig. 8) or all at
 //! once, seeded: what the monitors see instead of the true state.
 
+use collisense_core::spatial::sin_cos_slice;
 use collisense_core::{JointState, JointVector};
 use collisense_model::Sensors;
 
@@ -178,6 +179,8 @@ pub struct SensorChain<const N: usize> {
     q_prev: Option<(f64, JointVector<N>, JointVector<N>)>,
     qd_filt: JointVector<N>,
     theta_prev: Option<(f64, JointVector<N>)>,
+    /// The front-end filter factors `exp(-2 pi f h)` (theta, tau_J) for the step `h`.
+    front_factors: Option<(f64, f64, f64)>,
 }
 
 impl<const N: usize> SensorChain<N> {
@@ -213,6 +216,7 @@ impl<const N: usize> SensorChain<N> {
             q_prev: None,
             qd_filt: JointVector::zeros(),
             theta_prev: None,
+            front_factors: None,
         }
     }
 
@@ -239,8 +243,14 @@ impl<const N: usize> SensorChain<N> {
         }
         let mut tau = *tau_j;
         if e.harmonic_drive_ripple {
+            let mut arg = [0.0; N];
             for i in 0..n {
-                tau[i] += s.harmonic_drive_ripple * (2.0 * x.theta[i] * self.gear[i]).sin();
+                arg[i] = 2.0 * x.theta[i] * self.gear[i];
+            }
+            let (mut sin, mut cos) = ([0.0; N], [0.0; N]);
+            sin_cos_slice(&arg[..n], &mut sin[..n], &mut cos[..n]);
+            for i in 0..n {
+                tau[i] += s.harmonic_drive_ripple * sin[i];
             }
         }
         if e.torque_hysteresis && s.joint_torque_hysteresis > 0.0 {
@@ -262,28 +272,28 @@ impl<const N: usize> SensorChain<N> {
         let (theta, tau) = self.front_end_inputs(x, tau_j);
         let e = self.effects;
         let s = self.spec;
-        let step =
-            |state: &mut Option<JointVector<N>>, input: &JointVector<N>, on: bool, hz: f64| {
-                let y = state.get_or_insert(*input);
-                let a = if on && hz > 0.0 {
-                    (-core::f64::consts::TAU * hz * h).exp()
-                } else {
-                    0.0
-                };
-                *y = *y * a + input * (1.0 - a);
-            };
-        step(
-            &mut self.theta_filt,
-            &theta,
-            e.position_filter,
-            s.position_filter_hz,
-        );
-        step(
-            &mut self.tau_filt,
-            &tau,
-            e.torque_filter,
-            s.joint_torque_filter_hz,
-        );
+        let factor = |on: bool, hz: f64| {
+            if on && hz > 0.0 {
+                (-core::f64::consts::TAU * hz * h).exp()
+            } else {
+                0.0
+            }
+        };
+        let (a_theta, a_tau) = match self.front_factors {
+            Some((at, a, b)) if at == h => (a, b),
+            _ => {
+                let a = factor(e.position_filter, s.position_filter_hz);
+                let b = factor(e.torque_filter, s.joint_torque_filter_hz);
+                self.front_factors = Some((h, a, b));
+                (a, b)
+            }
+        };
+        let step = |state: &mut Option<JointVector<N>>, input: &JointVector<N>, a: f64| {
+            let y = state.get_or_insert(*input);
+            *y = *y * a + input * (1.0 - a);
+        };
+        step(&mut self.theta_filt, &theta, a_theta);
+        step(&mut self.tau_filt, &tau, a_tau);
     }
 
     /// One sample at time `t`: the true state, the true joint torque and the commanded motor
