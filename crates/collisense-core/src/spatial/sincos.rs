@@ -77,15 +77,21 @@ pub fn sin_cos_slice(q: &[f64], s: &mut [f64], c: &mut [f64]) {
     const LANES: usize = 8;
     if q.len() <= LANES {
         // A fixed block of lanes, so that the kernel runs on vector registers.
-        let mut x = [0.0; LANES];
-        x[..q.len()].copy_from_slice(q);
+        // Lane by lane over the fixed block: a slice copy of a few entries would be a call
+        // to memcpy.
+        let x: [f64; LANES] = core::array::from_fn(|k| q.get(k).copied().unwrap_or(0.0));
         let (mut sb, mut cb) = ([0.0; LANES], [0.0; LANES]);
         for k in 0..LANES {
             (sb[k], cb[k]) = kernel(x[k]);
         }
-        let m = q.len().min(s.len()).min(c.len());
-        s[..m].copy_from_slice(&sb[..m]);
-        c[..m].copy_from_slice(&cb[..m]);
+        for k in 0..LANES {
+            if let (Some(sk), Some(ck)) = (s.get_mut(k), c.get_mut(k)) {
+                if k < q.len() {
+                    *sk = sb[k];
+                    *ck = cb[k];
+                }
+            }
+        }
     } else {
         for ((x, s), c) in q.iter().zip(s.iter_mut()).zip(c.iter_mut()) {
             (*s, *c) = kernel(*x);
