@@ -77,7 +77,10 @@ fn fig07_observer_errors_under_nonidealities() {
 /// and the 0.5 N m link friction) come first, and the 300 Hz tau_J filter, whose 0.53 ms lag
 /// on joint torques changing by about 100 N m/s costs only 0.07 N m, ranks 7th, behind the
 /// harmonic-drive ripple and the hysteresis (the tau_J delay is 3rd, the qd filter 5th).
-/// Run with `--ignored` to see the table.
+/// A first-order filter errs like a delay of its time constant on signals below its corner,
+/// so the filter follows the delay at 0.38 of its size (T_f / T_d = 0.53); to pass the ripple
+/// the delay would have to cost 0.43 N m, 2.2x what the survey's motion gives here (the
+/// report's last row). Run with `--ignored` to see the table.
 #[test]
 #[ignore = "the survey's Fig. 8 ranking is not reproduced by this model (see the doc comment)"]
 fn fig08_each_effect_alone_on_mu2() {

@@ -295,7 +295,9 @@ pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         traces.push(series(name, &s, |x| x.outputs[0].mu[1]));
     }
     let (sc, robot, file) = src.load("fig08_single_effects")?;
-    let ideal = max_abs_over(&run(&sc, robot, &file)?.1, 0.5, 4.0, |x| x.outputs[0].mu[1]);
+    let spec = robot.profile_or_rigid().sensors;
+    let ideal_run = run(&sc, robot, &file)?.1;
+    let ideal = max_abs_over(&ideal_run, 0.5, 4.0, |x| x.outputs[0].mu[1]);
     ranked.sort_by(|a, b| b.1.total_cmp(&a.1));
     let mut r = Report {
         id: "fig08".into(),
@@ -317,6 +319,23 @@ pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         r.metric(n, *v);
     }
     r.metric("ideal", ideal);
+    // A first-order filter of time constant T_f errs like a delay of T_f on signals well
+    // below its corner, so the tau_J filter follows the tau_J delay at about T_f / T_d of its
+    // size; it passes the ripple only if the delay costs that much more.
+    let value = |key: &str| ranked.iter().find(|r| r.0 == key).map_or(0.0, |r| r.1);
+    let (filter, delay) = (value("torque_filter"), value("torque_delay"));
+    let t_ratio =
+        1.0 / (core::f64::consts::TAU * spec.joint_torque_filter_hz * spec.joint_torque_delay);
+    let ripple = value("harmonic_drive_ripple");
+    r.metric("filter_over_delay", filter / delay);
+    r.metric("delay_needed", ripple * delay / filter);
+    r.table.push(row(&[
+        "-".into(),
+        format!(
+            "torque_filter / torque_delay (T_f / T_d = {t_ratio:.2}); the delay the filter would need to pass the ripple"
+        ),
+        format!("{:.2}; {:.3}", filter / delay, ripple * delay / filter),
+    ]));
     let noise_free: Vec<&str> = ranked
         .iter()
         .map(|r| r.0)
