@@ -23,7 +23,8 @@ pub(crate) struct CanonicalFrames<const N: usize> {
     rot_axis: [RotAxis; N],
     /// `Q_parent(i) p_i`.
     trans: [Vec3; N],
-    /// Its class: zero, along a coordinate axis, or any.
+    /// Its class: zero, along a coordinate axis, or any (always any for a prismatic joint,
+    /// whose displacement adds to it).
     trans_axis: [TransAxis; N],
     /// Body `i`'s inertia in its canonical frame: `ibar' = Q_i ibar Q_i^T`, `h' = Q_i h`.
     inertia: [Inertia; N],
@@ -61,7 +62,11 @@ impl<const N: usize> CanonicalFrames<N> {
             c.axis[i] = q[i] * axis[i];
             c.rot_axis[i] = RotAxis::of(&c.axis[i]);
             c.trans[i] = qp * placement[i].trans;
-            c.trans_axis[i] = TransAxis::of(&c.trans[i]);
+            // A prismatic joint adds its displacement to the translation at every q.
+            c.trans_axis[i] = match kind[i] {
+                JointType::Revolute => TransAxis::of(&c.trans[i]),
+                JointType::Prismatic => TransAxis::General,
+            };
             c.inertia[i] = Inertia {
                 mass: inertia[i].mass,
                 h: q[i] * inertia[i].h,

@@ -224,11 +224,23 @@ pub fn random_tree<const N: usize>(seed: u64, n: usize) -> Result<Model<N>, Mode
                 } else {
                     rng.rotation()
                 },
-                Vec3::new(
-                    rng.uniform(-0.4, 0.4),
-                    rng.uniform(-0.4, 0.4),
-                    rng.uniform(-0.4, 0.4),
-                ),
+                {
+                    // Offsets as URDFs often have them too: none, or along one axis.
+                    let p = Vec3::new(
+                        rng.uniform(-0.4, 0.4),
+                        rng.uniform(-0.4, 0.4),
+                        rng.uniform(-0.4, 0.4),
+                    );
+                    let pick = rng.uniform01();
+                    if pick < 0.1 {
+                        Vec3::zeros()
+                    } else if pick < 0.4 {
+                        let k = (rng.uniform01() * 3.0) as usize % 3;
+                        Vec3::ith(k, p[k])
+                    } else {
+                        p
+                    }
+                },
             ),
             inertia: rng.inertia(),
             limits: Limits::NONE,

@@ -190,3 +190,24 @@ fn mul_skew(m: &Mat3, p: &Vec3) -> Mat3 {
         (m.row(2).transpose().cross(p)).transpose(),
     ])
 }
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shift_along_an_axis_is_the_general_shift() {
+        let m = |k: f64| Mat3::from_fn(|r, c| ((r * 3 + c) as f64 * 0.37 + k).sin());
+        let sym = |x: Mat3| x + x.transpose();
+        let (a, b, c) = (sym(m(0.1)), m(0.7), sym(m(1.3)));
+        for k in 0..3 {
+            let p = Vec3::ith(k, 0.3);
+            let ta = [TransAxis::X(0.3), TransAxis::Y(0.3), TransAxis::Z(0.3)][k];
+            let (a1, b1) = shift_origin(ta, &p, &a, &b, &c);
+            let (a2, b2) = shift_origin(TransAxis::General, &p, &a, &b, &c);
+            assert!(
+                (a1 - a2).amax() < 1e-14 && (b1 - b2).amax() < 1e-14,
+                "axis {k}: {a1} {a2} {b1} {b2}"
+            );
+        }
+    }
+}
