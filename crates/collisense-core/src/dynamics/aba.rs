@@ -1,6 +1,6 @@
 use crate::canonical_frames::TransAxis;
-use crate::model::{JointVector, Model};
-use crate::spatial::{AxisTransform, Force, Mat3, Motion, Vec3, skew};
+use crate::model::{JointType, JointVector, Model};
+use crate::spatial::{AxisTransform, CoordinateRotation, Force, Mat3, Motion, Vec3, skew};
 use crate::workspace::Workspace;
 
 /// Articulated body algorithm: forward dynamics `qdd = (M + diag(armature))^-1 (tau - C qd - g)`
@@ -38,7 +38,6 @@ pub fn aba<'w, const N: usize>(
         ws.fg[i] = v.cross_force(&inertia.mul_motion(&v));
     }
     for i in (0..n).rev() {
-        let [a, b, c] = ws.ia[i];
         // U_i = IA_i S_i ; D_i = S_i^T U_i + armature ; u_i = tau_i - S_i^T pA_i
         let u6 = frames.blocks_times_subspace(i, &ws.ia[i]);
         let d = frames.subspace_dot_force(i, &u6) + model.armature(i);
@@ -47,34 +46,49 @@ pub fn aba<'w, const N: usize>(
         ws.d[i] = d;
         ws.uu[i] = u;
         if let Some(p) = model.parent(i) {
-            // Ia = IA - U U^T / D ; pa = pA + Ia c + U u / D
             let inv_d = 1.0 / d;
-            let (un, uf) = (u6.n * inv_d, u6.f * inv_d);
-            let a = a - un * u6.n.transpose();
-            let b = b - un * u6.f.transpose();
-            let c = c - uf * u6.f.transpose();
             let ci = ws.c[i];
-            let pa = ws.fg[i]
-                + Force::new(a * ci.w + b * ci.v, b.tr_mul(&ci.w) + c * ci.v)
-                + u6 * (u * inv_d);
-            // X^T Ia X: rotate into the parent's axes, then shift the origin by p.
+            let (ia, fg) = (&ws.ia[i], &ws.fg[i]);
+            // Ia = IA - U U^T / D and pa = pA + Ia c + U u / D; X^T Ia X: the blocks rotated
+            // into the parent's axes here, the origin shifted by p below.
             let x = &ws.li_x_i[i];
             let ta = frames.trans_axis(i);
-            let (a, b, c, pa_parent) = match x {
-                AxisTransform::Coordinate { joint, trans } => {
-                    let f = joint.apply(&pa.f);
-                    let n = joint.apply(&pa.n) + ta.cross(trans, &f);
-                    (
+            let zero_armature = model.armature(i) == 0.0 && model.kind(i) == JointType::Revolute;
+            let ([a, b, c], pa) = match (x, zero_armature) {
+                (AxisTransform::Coordinate { joint, .. }, true) => match *joint {
+                    CoordinateRotation::X { s, c } => {
+                        zero_armature_step::<1, 2, 0>(joint, s, c, ia, fg, &ci, &u6, u, inv_d)
+                    }
+                    CoordinateRotation::Y { s, c } => {
+                        zero_armature_step::<2, 0, 1>(joint, s, c, ia, fg, &ci, &u6, u, inv_d)
+                    }
+                    CoordinateRotation::Z { s, c } => {
+                        zero_armature_step::<0, 1, 2>(joint, s, c, ia, fg, &ci, &u6, u, inv_d)
+                    }
+                    CoordinateRotation::Identity => articulated(ia, fg, &ci, &u6, u, inv_d),
+                },
+                (AxisTransform::Coordinate { joint, .. }, false) => {
+                    let ([a, b, c], pa) = articulated(ia, fg, &ci, &u6, u, inv_d);
+                    let r = [
                         joint.congruence(&a),
                         joint.congruence_general(&b),
                         joint.congruence(&c),
-                        Force { n, f },
-                    )
+                    ];
+                    (r, pa)
                 }
-                AxisTransform::Dense(x) => {
+                (AxisTransform::Dense(x), _) => {
+                    let ([a, b, c], pa) = articulated(ia, fg, &ci, &u6, u, inv_d);
                     let (r, rt) = (x.rot, x.rot.transpose());
-                    (r * a * rt, r * b * rt, r * c * rt, x.act_force(&pa))
+                    ([r * a * rt, r * b * rt, r * c * rt], pa)
                 }
+            };
+            let pa_parent = match x {
+                AxisTransform::Coordinate { joint, trans } => {
+                    let f = joint.apply(&pa.f);
+                    let n = joint.apply(&pa.n) + ta.cross(trans, &f);
+                    Force { n, f }
+                }
+                AxisTransform::Dense(x) => x.act_force(&pa),
             };
             let (a_parent, b_parent) = shift_origin(ta, x.translation(), &a, &b, &c);
             let ia = &mut ws.ia[p];
@@ -100,6 +114,82 @@ pub fn aba<'w, const N: usize>(
         ws.qdd[i] = qdd;
     }
     &ws.qdd
+}
+
+/// `Ia = IA - U U^T / D` and `pa = pA + Ia c + U u / D` (RBDA Table 7.1), in the body's axes.
+#[inline(always)]
+fn articulated(
+    ia: &[Mat3; 3],
+    fg: &Force,
+    ci: &Motion,
+    u6: &Force,
+    u: f64,
+    inv_d: f64,
+) -> ([Mat3; 3], Force) {
+    let [a, b, c] = *ia;
+    let (un, uf) = (u6.n * inv_d, u6.f * inv_d);
+    let a = a - un * u6.n.transpose();
+    let b = b - un * u6.f.transpose();
+    let c = c - uf * u6.f.transpose();
+    let pa = *fg + Force::new(a * ci.w + b * ci.v, b.tr_mul(&ci.w) + c * ci.v) + *u6 * (u * inv_d);
+    ([a, b, c], pa)
+}
+
+/// [`articulated`] and the rotation of `Ia` into the parent's axes for a revolute joint
+/// about `+-e_K` with no armature (`(I, J, K)` cyclic, `joint` the rotation about `e_K` by
+/// sine `s`, cosine `co`). Then `D = A_KK` and `Ia S = 0`: row and column `K` of `A` and row
+/// `K` of `B` vanish, so `A` keeps a 2x2 block in `(I, J)` and `B` two rows, and the rotation
+/// about `e_K` keeps them so. The bias `c = v x S qd` is normal to `e_K` in both halves.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn zero_armature_step<const I: usize, const J: usize, const K: usize>(
+    joint: &CoordinateRotation,
+    s: f64,
+    co: f64,
+    ia: &[Mat3; 3],
+    fg: &Force,
+    ci: &Motion,
+    u6: &Force,
+    u: f64,
+    inv_d: f64,
+) -> ([Mat3; 3], Force) {
+    let [a, b, c] = ia;
+    let (aik, ajk) = (a[(I, K)], a[(J, K)]);
+    let (ai, aj) = (aik * inv_d, ajk * inv_d);
+    let row = |m: &Mat3, r: usize| Vec3::new(m[(r, 0)], m[(r, 1)], m[(r, 2)]);
+    let bk = row(b, K);
+    // Ia: A in (I, J), B in rows I and J, C = C - b_K b_K^T / D.
+    let (a_ii, a_ij, a_jj) = (
+        a[(I, I)] - ai * aik,
+        a[(I, J)] - ai * ajk,
+        a[(J, J)] - aj * ajk,
+    );
+    let (bi, bj) = (row(b, I) - bk * ai, row(b, J) - bk * aj);
+    let c2 = c - (bk * inv_d) * bk.transpose();
+    // pa = pA + Ia c + U u / D with c_K = 0.
+    let (wi, wj, vi, vj) = (ci.w[I], ci.w[J], ci.v[I], ci.v[J]);
+    let mut n = Vec3::zeros();
+    n[I] = a_ii * wi + a_ij * wj + bi[I] * vi + bi[J] * vj;
+    n[J] = a_ij * wi + a_jj * wj + bj[I] * vi + bj[J] * vj;
+    let f = bi * wi + bj * wj + c2.column(I) * vi + c2.column(J) * vj;
+    let pa = *fg + Force::new(n, f) + *u6 * (u * inv_d);
+    // R A R^T on the 2x2 block, R B R^T on the two rows (rows mixed, then each row turned).
+    let (cc, ss, cs) = (co * co, s * s, co * s);
+    let two_cs_b = 2.0 * cs * a_ij;
+    let mut a2 = Mat3::zeros();
+    a2[(I, I)] = cc * a_ii - two_cs_b + ss * a_jj;
+    a2[(J, J)] = ss * a_ii + two_cs_b + cc * a_jj;
+    a2[(I, J)] = cs * (a_ii - a_jj) + (cc - ss) * a_ij;
+    a2[(J, I)] = a2[(I, J)];
+    let (ri, rj) = (bi * co - bj * s, bi * s + bj * co);
+    let mut b2 = Mat3::zeros();
+    for (r, v) in [(I, ri), (J, rj)] {
+        let turned = joint.apply(&v);
+        for col in 0..3 {
+            b2[(r, col)] = turned[col];
+        }
+    }
+    ([a2, b2, joint.congruence(&c2)], pa)
 }
 
 /// `X m` (parent to child), as [`AxisTransform::inv_act_motion`], with `p x w` by the class
@@ -190,6 +280,7 @@ fn mul_skew(m: &Mat3, p: &Vec3) -> Mat3 {
         (m.row(2).transpose().cross(p)).transpose(),
     ])
 }
+
 #[cfg(test)]
 mod tests {
     use super::*;
