@@ -238,7 +238,7 @@ pub struct ContactWorld {
     free_time: f64,
 }
 
-/// The gap every bounding-sphere pair must keep beyond the motion bound for
+/// The gap every link shape and obstacle must keep beyond the motion bound for
 /// [`ContactWorld::free_time`] to vouch for contact-free motion [m].
 pub const FREE_MARGIN: f64 = 5e-3;
 
@@ -319,11 +319,13 @@ impl ContactWorld {
     /// point keeps within twice the speed it had then: the smallest gap between a link shape
     /// and an obstacle (their bounding spheres', or the shapes' own distance where the spheres
     /// come within the margin), less [`FREE_MARGIN`], over twice the bound on
-    /// their closing speed. A point of a shape whose sphere has centre `c` and radius `r`
-    /// moves at most `sum_j |qd_j| (|c - o_j| + r)` with `o_j` the origin of joint `j`'s body
-    /// (each joint turns it about an axis through `o_j`), and an obstacle at its speed. Zero
-    /// while a shape is within the margin of an obstacle or a payload hangs on a rope (its
-    /// force acts at every instant); infinite with no obstacle. Closing the margin alone
+    /// their closing speed. A point of a shape moves at most `sum_j |qd_j| L_j` over the joints
+    /// `j` that carry it, `L_j` a bound on its distance from joint `j`'s axis (each joint turns
+    /// it about an axis through the origin `o_j` of its body): the constant
+    /// [`LinkShape::levers`], or `|c - o_j| + r` for the sphere of centre `c` and radius `r`
+    /// with a prismatic joint on the way; an obstacle moves at its speed. Zero while a shape is
+    /// within the margin of an obstacle, a payload hangs on a rope (its force acts at every
+    /// instant) or the speeds are not finite; infinite with no obstacle. Closing the margin alone
     /// within one 1 ms sample would take 1e4 m/s^2, so a caller that re-evaluates at least
     /// once per sample misses no contact.
     pub fn free_time(&self) -> f64 {
@@ -381,6 +383,9 @@ impl ContactWorld {
                             speed += qd[j].abs() * lever;
                         }
                     }
+                }
+                if !speed.is_finite() {
+                    return 0.0;
                 }
                 free = free.min(gap / (2.0 * speed));
             }

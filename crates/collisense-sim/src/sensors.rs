@@ -243,10 +243,7 @@ impl<const N: usize> SensorChain<N> {
         }
         let mut tau = *tau_j;
         if e.harmonic_drive_ripple {
-            let mut arg = [0.0; N];
-            for i in 0..n {
-                arg[i] = 2.0 * x.theta[i] * self.gear[i];
-            }
+            let arg: [f64; N] = core::array::from_fn(|i| 2.0 * x.theta[i] * self.gear[i]);
             let (mut sin, mut cos) = ([0.0; N], [0.0; N]);
             sin_cos_slice(&arg[..n], &mut sin[..n], &mut cos[..n]);
             for i in 0..n {
