@@ -181,8 +181,12 @@ fn fig15_16_detection_isolation_and_stop() {
 /// the low pass (without the link friction: 2.1 % and 1.4 N; with no effect at all 0.9 % and
 /// 1.6 N, the payload's own inertial force along this path). The link friction alone, 0.5 N m
 /// against the motion of each sliding joint put through the same virtual wrist sensor, sets
-/// a floor of 0.65 N on f_z (2.8 %) and 2.9 N on f_x/f_y (the report's last row): the
-/// targets cannot be met with it on. With ideal signals on a slower
+/// a floor of 0.65 N on f_z (2.8 %) and 2.9 N on f_x/f_y (a row of the report): the
+/// targets cannot be met with it on. More generally, a joint torque error reaches f_x or f_y
+/// with a gain of 8.3-11.3 N per N m here (`sum_j |P_kj|` of the pseudo-inverse), so 0.5 N
+/// allows only 0.044-0.060 N m per joint, against the 0.1 N m of the hysteresis and the 0.2 N
+/// m ripple of the same list (without the link friction: 2.1 % and 1.4 N, also on a path
+/// twice as slow, 2.4 % and 1.5 N). With ideal signals on a slower
 /// motion the same identification is within 0.11 % and 0.04 N
 /// (monitors_paper::payload_of_2_4_kg_is_identified_during_motion).
 #[test]

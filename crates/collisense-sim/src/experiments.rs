@@ -825,7 +825,9 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     // The floor the unmodelled link friction sets: its torque on the sliding joints alone,
     // 0.5 N m against the true motion, through the same virtual wrist sensor (61)/(66).
     let mut ws = Workspace::<N>::new();
-    let mut floor = |x: &RunSample<N>| -> Option<Vec3> {
+    // With it, the gain from joint torque errors to the force: sum_j |P_kj| per axis.
+    let ones = JointVector::<N>::from_element(1.0);
+    let mut floor = |x: &RunSample<N>| -> Option<(Vec3, Vec3)> {
         let f = flange.as_ref()?;
         let tau_f = x.truth.state.qd.map(|v| {
             if v.abs() > 1e-4 {
@@ -842,13 +844,14 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
             f.body?,
             &f.placement,
             &tau_f,
-            None,
+            Some(&ones),
             &cfg,
         )
         .ok()?;
-        Some(w.0.force)
+        Some((w.0.force, w.0.force_bound))
     };
     let (mut floor_f, mut floor_xy, mut floor_z): (Option<Vec3>, f64, f64) = (None, 0.0, 0.0);
+    let (mut gain_lo, mut gain_hi) = (f64::INFINITY, 0.0f64);
     // The identified wrench low-passed at 0.5 Hz, as one reads a constant force.
     let a = (-core::f64::consts::TAU * 0.5 * 1e-3f64).exp();
     let mut f: Option<Vec3> = None;
@@ -860,12 +863,14 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         };
         let ff = f.map_or(w.force, |f| f * a + w.force * (1.0 - a));
         f = Some(ff);
-        if let Some(e) = floor(x) {
+        if let Some((e, gain)) = floor(x) {
             let fl = floor_f.map_or(e, |f| f * a + e * (1.0 - a));
             floor_f = Some(fl);
             if x.measured.t >= 2.0 {
                 floor_xy = floor_xy.max(fl.x.abs()).max(fl.y.abs());
                 floor_z = floor_z.max(fl.z.abs());
+                gain_lo = gain_lo.min(gain.x.max(gain.y));
+                gain_hi = gain_hi.max(gain.x.max(gain.y));
             }
         }
         filtered.push((x.measured.t, ff, w.force));
@@ -910,6 +915,18 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
             "-".into(),
         ]),
     ];
+    r.table.push(row(&[
+        "gain from joint torque errors to f_x or f_y, max_k sum_j |P_kj| [N per N m]".into(),
+        "-".into(),
+        format!("{gain_lo:.1} ... {gain_hi:.1}"),
+        format!(
+            "0.5 N allows {:.3}-{:.3} N m per joint",
+            0.5 / gain_hi,
+            0.5 / gain_lo
+        ),
+    ]));
+    r.metric("gain_xy_min", gain_lo);
+    r.metric("gain_xy_max", gain_hi);
     r.metric("friction_floor_z", floor_z);
     r.metric("friction_floor_xy", floor_xy);
     r.metric("samples", n as f64);
