@@ -79,8 +79,10 @@ fn fig07_observer_errors_under_nonidealities() {
 /// harmonic-drive ripple and the hysteresis (the tau_J delay is 3rd, the qd filter 5th).
 /// A first-order filter errs like a delay of its time constant on signals below its corner,
 /// so the filter follows the delay at 0.38 of its size (T_f / T_d = 0.53); to pass the ripple
-/// the delay would have to cost 0.43 N m, 2.2x what the survey's motion gives here (the
-/// report's last row). Run with `--ignored` to see the table.
+/// the delay would have to cost 0.43 N m, 2.2x what the survey's motion gives here (a row of
+/// the report). Among the filters and delays alone (the effects whose size scales with the
+/// motion), the survey's three come first: tau_J delay, qd filter, tau_J filter. Run with
+/// `--ignored` to see the table.
 #[test]
 #[ignore = "the survey's Fig. 8 ranking is not reproduced by this model (see the doc comment)"]
 fn fig08_each_effect_alone_on_mu2() {

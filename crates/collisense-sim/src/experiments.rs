@@ -350,6 +350,30 @@ pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     for key in ["torque_filter", "velocity_differentiation", "torque_delay"] {
         r.metric(&format!("rank_{key}"), rank_of(key));
     }
+    // The effects whose size scales with the motion's rates (filters and delays), apart from
+    // the fixed-size ones (ripple, hysteresis, quantisation, noise) and the model errors.
+    let rate_dependent: Vec<&str> = ranked
+        .iter()
+        .map(|r| r.0)
+        .filter(|n| {
+            [
+                "torque_filter",
+                "velocity_differentiation",
+                "torque_delay",
+                "position_filter",
+                "position_delay",
+            ]
+            .contains(n)
+        })
+        .collect();
+    r.table.push(row(&[
+        "-".into(),
+        format!(
+            "the filters and delays alone, ranked: {}",
+            rate_dependent.join(", ")
+        ),
+        "-".into(),
+    ]));
     r.ours = format!(
         "ranks among the noise-free effects: tau_J filter {}, qd filter {}, tau_J delay {} (first: {} {:.3} N m)",
         rank_of("torque_filter"),
