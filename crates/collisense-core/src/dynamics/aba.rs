@@ -48,7 +48,14 @@ pub fn aba<'w, const N: usize>(
         if let Some(p) = model.parent(i) {
             let inv_d = 1.0 / d;
             let ci = ws.c[i];
-            let (ia, fg) = (&ws.ia[i], &ws.fg[i]);
+            let t = JointTerms {
+                ia: &ws.ia[i],
+                fg: &ws.fg[i],
+                ci: &ci,
+                u6: &u6,
+                u,
+                inv_d,
+            };
             // Ia = IA - U U^T / D and pa = pA + Ia c + U u / D; X^T Ia X: the blocks rotated
             // into the parent's axes here, the origin shifted by p below.
             let x = &ws.li_x_i[i];
@@ -57,18 +64,18 @@ pub fn aba<'w, const N: usize>(
             let ([a, b, c], pa) = match (x, zero_armature) {
                 (AxisTransform::Coordinate { joint, .. }, true) => match *joint {
                     CoordinateRotation::X { s, c } => {
-                        zero_armature_step::<1, 2, 0>(joint, s, c, ia, fg, &ci, &u6, u, inv_d)
+                        zero_armature_step::<1, 2, 0>(joint, s, c, &t)
                     }
                     CoordinateRotation::Y { s, c } => {
-                        zero_armature_step::<2, 0, 1>(joint, s, c, ia, fg, &ci, &u6, u, inv_d)
+                        zero_armature_step::<2, 0, 1>(joint, s, c, &t)
                     }
                     CoordinateRotation::Z { s, c } => {
-                        zero_armature_step::<0, 1, 2>(joint, s, c, ia, fg, &ci, &u6, u, inv_d)
+                        zero_armature_step::<0, 1, 2>(joint, s, c, &t)
                     }
-                    CoordinateRotation::Identity => articulated(ia, fg, &ci, &u6, u, inv_d),
+                    CoordinateRotation::Identity => articulated(&t),
                 },
                 (AxisTransform::Coordinate { joint, .. }, false) => {
-                    let ([a, b, c], pa) = articulated(ia, fg, &ci, &u6, u, inv_d);
+                    let ([a, b, c], pa) = articulated(&t);
                     let r = [
                         joint.congruence(&a),
                         joint.congruence_general(&b),
@@ -77,7 +84,7 @@ pub fn aba<'w, const N: usize>(
                     (r, pa)
                 }
                 (AxisTransform::Dense(x), _) => {
-                    let ([a, b, c], pa) = articulated(ia, fg, &ci, &u6, u, inv_d);
+                    let ([a, b, c], pa) = articulated(&t);
                     let (r, rt) = (x.rot, x.rot.transpose());
                     ([r * a * rt, r * b * rt, r * c * rt], pa)
                 }
@@ -116,22 +123,28 @@ pub fn aba<'w, const N: usize>(
     &ws.qdd
 }
 
-/// `Ia = IA - U U^T / D` and `pa = pA + Ia c + U u / D` (RBDA Table 7.1), in the body's axes.
-#[inline(always)]
-fn articulated(
-    ia: &[Mat3; 3],
-    fg: &Force,
-    ci: &Motion,
-    u6: &Force,
+/// What pass 2 has at joint `i` before the update: `IA_i` in blocks, `pA_i`, the bias `c_i`,
+/// `U_i`, `u_i` and `1 / D_i`.
+#[derive(Clone, Copy)]
+struct JointTerms<'a> {
+    ia: &'a [Mat3; 3],
+    fg: &'a Force,
+    ci: &'a Motion,
+    u6: &'a Force,
     u: f64,
     inv_d: f64,
-) -> ([Mat3; 3], Force) {
-    let [a, b, c] = *ia;
-    let (un, uf) = (u6.n * inv_d, u6.f * inv_d);
+}
+
+/// `Ia = IA - U U^T / D` and `pa = pA + Ia c + U u / D` (RBDA Table 7.1), in the body's axes.
+#[inline(always)]
+fn articulated(t: &JointTerms) -> ([Mat3; 3], Force) {
+    let ([a, b, c], u6, ci) = (*t.ia, t.u6, t.ci);
+    let (un, uf) = (u6.n * t.inv_d, u6.f * t.inv_d);
     let a = a - un * u6.n.transpose();
     let b = b - un * u6.f.transpose();
     let c = c - uf * u6.f.transpose();
-    let pa = *fg + Force::new(a * ci.w + b * ci.v, b.tr_mul(&ci.w) + c * ci.v) + *u6 * (u * inv_d);
+    let pa =
+        *t.fg + Force::new(a * ci.w + b * ci.v, b.tr_mul(&ci.w) + c * ci.v) + *u6 * (t.u * t.inv_d);
     ([a, b, c], pa)
 }
 
@@ -140,20 +153,15 @@ fn articulated(
 /// sine `s`, cosine `co`). Then `D = A_KK` and `Ia S = 0`: row and column `K` of `A` and row
 /// `K` of `B` vanish, so `A` keeps a 2x2 block in `(I, J)` and `B` two rows, and the rotation
 /// about `e_K` keeps them so. The bias `c = v x S qd` is normal to `e_K` in both halves.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn zero_armature_step<const I: usize, const J: usize, const K: usize>(
     joint: &CoordinateRotation,
     s: f64,
     co: f64,
-    ia: &[Mat3; 3],
-    fg: &Force,
-    ci: &Motion,
-    u6: &Force,
-    u: f64,
-    inv_d: f64,
+    t: &JointTerms,
 ) -> ([Mat3; 3], Force) {
-    let [a, b, c] = ia;
+    let (ci, u6, inv_d) = (t.ci, t.u6, t.inv_d);
+    let [a, b, c] = t.ia;
     let (aik, ajk) = (a[(I, K)], a[(J, K)]);
     let (ai, aj) = (aik * inv_d, ajk * inv_d);
     let row = |m: &Mat3, r: usize| Vec3::new(m[(r, 0)], m[(r, 1)], m[(r, 2)]);
@@ -172,7 +180,7 @@ fn zero_armature_step<const I: usize, const J: usize, const K: usize>(
     n[I] = a_ii * wi + a_ij * wj + bi[I] * vi + bi[J] * vj;
     n[J] = a_ij * wi + a_jj * wj + bj[I] * vi + bj[J] * vj;
     let f = bi * wi + bj * wj + c2.column(I) * vi + c2.column(J) * vj;
-    let pa = *fg + Force::new(n, f) + *u6 * (u * inv_d);
+    let pa = *t.fg + Force::new(n, f) + *u6 * (t.u * inv_d);
     // R A R^T on the 2x2 block, R B R^T on the two rows (rows mixed, then each row turned).
     let (cc, ss, cs) = (co * co, s * s, co * s);
     let two_cs_b = 2.0 * cs * a_ij;
