@@ -10,7 +10,7 @@ use collisense_core::spatial::Vec3;
 use collisense_core::{JointVector, Workspace, dynamics};
 use collisense_model::{LoadError, Robot};
 
-use crate::scenario::{RunSample, Runner, Scenario};
+use crate::scenario::{LINK_COULOMB_FRICTION, RunSample, Runner, Scenario};
 use crate::sensors::Effects;
 use crate::trajectory::{Quintic, Trajectory};
 
@@ -847,7 +847,7 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     let (_, s) = run(&sc, robot, &file)?;
     let fz = -2.4 * 9.81;
     // The floor the unmodelled link friction sets: its torque on the sliding joints alone,
-    // 0.5 N m against the true motion, through the same virtual wrist sensor (61)/(66).
+    // against the true motion, through the same virtual wrist sensor (61)/(66).
     let mut ws = Workspace::<N>::new();
     // With it, the gain from joint torque errors to the force: sum_j |P_kj| per axis.
     let ones = JointVector::<N>::from_element(1.0);
@@ -855,7 +855,7 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         let f = flange.as_ref()?;
         let tau_f = x.truth.state.qd.map(|v| {
             if v.abs() > 1e-4 {
-                -0.5 * v.signum()
+                -LINK_COULOMB_FRICTION * v.signum()
             } else {
                 0.0
             }
@@ -933,7 +933,9 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
             format!("{raw_xy:.2}"),
         ]),
         row(&[
-            "floor from the 0.5 N m link friction alone, f_z / f_x, f_y [N]".into(),
+            format!(
+                "floor from the {LINK_COULOMB_FRICTION} N m link friction alone, f_z / f_x, f_y [N]"
+            ),
             "-".into(),
             format!("{floor_z:.3} / {floor_xy:.3}"),
             "-".into(),

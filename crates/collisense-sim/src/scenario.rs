@@ -124,6 +124,9 @@ pub struct EffectsSpec {
     pub each: std::collections::BTreeMap<String, toml::Value>,
 }
 
+/// The link-side Coulomb friction of the `link_friction` effect [N m] (Sec. VII-B 6).
+pub const LINK_COULOMB_FRICTION: f64 = 0.5;
+
 /// `[effects]` window: the effects act only for `start < t < end` (Fig. 7).
 fn in_window(window: Option<(f64, f64)>, t: f64) -> bool {
     window.is_none_or(|(a, b)| t > a && t < b)
@@ -618,7 +621,7 @@ impl<const N: usize> Runner<N> {
         if effects.link_friction {
             for i in 0..n {
                 params.link_friction[i] = FrictionModel {
-                    coulomb: 0.5,
+                    coulomb: LINK_COULOMB_FRICTION,
                     ..params.link_friction[i]
                 };
             }
