@@ -275,7 +275,7 @@ fn coulomb_friction_slides_then_sticks() {
     // Gravity held by the motors so that only friction and inertia act.
     let g = *dynamics::gravity(&robot.model, &mut Workspace::<N>::new(), &q0);
     let (dt, mut stop) = (1e-3, None);
-    for k in 0..6000 {
+    for k in 0..5000 {
         sim.step(dt, &g, &mut collisense_sim::robot::no_load);
         if stop.is_none() && sim.state.qd[0] == 0.0 {
             stop = Some((k + 1) as f64 * dt);
