@@ -13,8 +13,8 @@ use crate::workspace::Workspace;
 /// Like [`crate::dynamics::crba`] it runs in canonical body frames (`qdd` does not depend on
 /// them), where a joint about a coordinate axis rotates the blocks with 4-product rotations.
 /// At such a revolute joint with no armature, `Ia S = 0` leaves `A` a 2x2 block and `B` two
-/// rows ([`zero_armature_step`]); an offset along one axis (or none) shifts the origin with
-/// the two entries of `S(p)` ([`shift_origin`]).
+/// rows (`zero_armature_step`); an offset along one axis (or none) shifts the origin with
+/// the two entries of `S(p)` (`shift_origin`).
 pub fn aba<'w, const N: usize>(
     model: &Model<N>,
     ws: &'w mut Workspace<N>,
