@@ -81,8 +81,11 @@ fn fig07_observer_errors_under_nonidealities() {
 /// so the filter follows the delay at 0.38 of its size (T_f / T_d = 0.53); to pass the ripple
 /// the delay would have to cost 0.43 N m, 2.2x what the survey's motion gives here (a row of
 /// the report). Among the filters and delays alone (the effects whose size scales with the
-/// motion), the survey's three come first: tau_J delay, qd filter, tau_J filter. Run with
-/// `--ignored` to see the table.
+/// motion), the survey's three come first: tau_J delay, qd filter, tau_J filter. With the
+/// first 0.5 s in the window, where the sinusoids' velocity step from rest makes the joint
+/// torques change fastest, the three rise to ranks 2, 3 and 5 (0.76, 0.51, 0.29 N m); the
+/// tau_J filter still stays behind the 0.5 N m link friction (a column of the report). Run
+/// with `--ignored` to see the table.
 #[test]
 #[ignore = "the survey's Fig. 8 ranking is not reproduced by this model (see the doc comment)"]
 fn fig08_each_effect_alone_on_mu2() {

@@ -284,6 +284,7 @@ pub fn fig07(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
 /// [Fig. 8] Each effect alone on mu_2.
 pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     let mut ranked = Vec::new();
+    let mut from_start = Vec::new();
     let mut traces = Vec::new();
     for name in Effects::NAMES {
         let (mut sc, robot, file) = src.load("fig08_single_effects")?;
@@ -292,13 +293,26 @@ pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
             .insert(name.to_string(), toml::Value::Boolean(true));
         let (_, s) = run(&sc, robot, &file)?;
         ranked.push((name, max_abs_over(&s, 0.5, 4.0, |x| x.outputs[0].mu[1])));
+        // The same with the start of the motion, where the sinusoids' velocity step from rest
+        // makes the joint torques change fastest.
+        from_start.push((name, max_abs_over(&s, 0.0, 4.0, |x| x.outputs[0].mu[1])));
         traces.push(series(name, &s, |x| x.outputs[0].mu[1]));
     }
     let (sc, robot, file) = src.load("fig08_single_effects")?;
     let spec = robot.profile_or_rigid().sensors;
     let ideal_run = run(&sc, robot, &file)?.1;
     let ideal = max_abs_over(&ideal_run, 0.5, 4.0, |x| x.outputs[0].mu[1]);
+    let ideal_from_start = max_abs_over(&ideal_run, 0.0, 4.0, |x| x.outputs[0].mu[1]);
     ranked.sort_by(|a, b| b.1.total_cmp(&a.1));
+    from_start.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let start_of = |key: &str| from_start.iter().find(|r| r.0 == key).map_or(0.0, |r| r.1);
+    let start_rank_of = |key: &str| {
+        from_start
+            .iter()
+            .filter(|r| r.0 != "torque_noise")
+            .position(|r| r.0 == key)
+            .map_or(99.0, |p| (p + 1) as f64)
+    };
     let mut r = Report {
         id: "fig08".into(),
         title: "Fig. 8: each nonideality alone on mu_2 (link momentum observer, K_O = 25)".into(),
@@ -308,16 +322,33 @@ pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     r.table.push(row(&[
         "rank".into(),
         "effect".into(),
-        "max |mu_2| [N m]".into(),
+        "max |mu_2|, 0.5-4 s [N m]".into(),
+        "max |mu_2|, 0-4 s [N m] (rank)".into(),
     ]));
     for (k, (n, v)) in ranked.iter().enumerate() {
         r.table.push(row(&[
             format!("{}", k + 1),
             (*n).to_owned(),
             format!("{v:.4}"),
+            format!(
+                "{:.4} ({})",
+                start_of(n),
+                if *n == "torque_noise" {
+                    "-".to_owned()
+                } else {
+                    format!("{}", start_rank_of(n))
+                }
+            ),
         ]));
         r.metric(n, *v);
+        r.metric(&format!("from_start_{n}"), start_of(n));
     }
+    r.table.push(row(&[
+        "-".into(),
+        "none (ideal signals and model)".into(),
+        format!("{ideal:.4}"),
+        format!("{ideal_from_start:.4}"),
+    ]));
     r.metric("ideal", ideal);
     // A first-order filter of time constant T_f errs like a delay of T_f on signals well
     // below its corner, so the tau_J filter follows the tau_J delay at about T_f / T_d of its
@@ -335,6 +366,10 @@ pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
             "torque_filter / torque_delay (T_f / T_d = {t_ratio:.2}); the delay the filter would need to pass the ripple"
         ),
         format!("{:.2}; {:.3}", filter / delay, ripple * delay / filter),
+        format!(
+            "{:.2}",
+            start_of("torque_filter") / start_of("torque_delay")
+        ),
     ]));
     let noise_free: Vec<&str> = ranked
         .iter()
@@ -349,6 +384,7 @@ pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     };
     for key in ["torque_filter", "velocity_differentiation", "torque_delay"] {
         r.metric(&format!("rank_{key}"), rank_of(key));
+        r.metric(&format!("from_start_rank_{key}"), start_rank_of(key));
     }
     // The effects whose size scales with the motion's rates (filters and delays), apart from
     // the fixed-size ones (ripple, hysteresis, quantisation, noise) and the model errors.
@@ -373,14 +409,18 @@ pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
             rate_dependent.join(", ")
         ),
         "-".into(),
+        "-".into(),
     ]));
     r.ours = format!(
-        "ranks among the noise-free effects: tau_J filter {}, qd filter {}, tau_J delay {} (first: {} {:.3} N m)",
+        "ranks among the noise-free effects: tau_J filter {}, qd filter {}, tau_J delay {} (first: {} {:.3} N m); with the start of the motion: {}, {}, {}",
         rank_of("torque_filter"),
         rank_of("velocity_differentiation"),
         rank_of("torque_delay"),
         ranked[0].0,
-        ranked[0].1
+        ranked[0].1,
+        start_rank_of("torque_filter"),
+        start_rank_of("velocity_differentiation"),
+        start_rank_of("torque_delay"),
     );
     r.reproduced = ["torque_filter", "velocity_differentiation", "torque_delay"]
         .iter()
