@@ -142,12 +142,7 @@ pub struct MonitorsFile {
 impl MonitorsFile {
     /// Parses monitor configuration text; `file` names it in errors.
     pub fn from_str_named(text: &str, file: &str) -> Result<Self, LoadError> {
-        toml::from_str(text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|s| text[..s.start.min(text.len())].lines().count().max(1) as u32);
-            LoadError::new(file, line, "", e.message().to_owned())
-        })
+        toml::from_str(text).map_err(|e| LoadError::from_toml(file, text, &e))
     }
 }
 

@@ -219,12 +219,8 @@ impl Profile {
         file: &str,
         joint_names: &[String],
     ) -> Result<Self, LoadError> {
-        let raw: RawProfile = toml::from_str(text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|s| text[..s.start.min(text.len())].lines().count().max(1) as u32);
-            LoadError::new(file, line, "", e.message().to_owned())
-        })?;
+        let raw: RawProfile =
+            toml::from_str(text).map_err(|e| LoadError::from_toml(file, text, &e))?;
         if let Some(g) = raw.gravity {
             if !g.iter().all(|x| x.is_finite()) {
                 return Err(LoadError::new(

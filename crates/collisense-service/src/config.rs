@@ -85,12 +85,8 @@ impl ServeConfig {
     /// Parses a configuration; relative paths are resolved against `base` (the file's
     /// directory); `file` names it in errors.
     pub fn from_str_named(text: &str, file: &str, base: &Path) -> Result<Self, LoadError> {
-        let mut c: ServeConfig = toml::from_str(text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|s| text[..s.start.min(text.len())].lines().count().max(1) as u32);
-            LoadError::new(file, line, "", e.message().to_owned())
-        })?;
+        let mut c: ServeConfig =
+            toml::from_str(text).map_err(|e| LoadError::from_toml(file, text, &e))?;
         let abs = |p: &Path| -> PathBuf {
             if p.is_absolute() {
                 p.to_owned()

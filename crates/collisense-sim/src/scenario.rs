@@ -290,17 +290,7 @@ fn default_rate() -> f64 {
 impl Scenario {
     /// Parses scenario text; `file` names it in errors.
     pub fn from_str_named(text: &str, file: &str) -> Result<Self, LoadError> {
-        toml::from_str(text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|s| text[..s.start.min(text.len())].lines().count().max(1) as u32);
-            LoadError {
-                file: file.to_owned(),
-                line,
-                element: String::new(),
-                message: e.message().to_owned(),
-            }
-        })
+        toml::from_str(text).map_err(|e| LoadError::from_toml(file, text, &e))
     }
 
     /// Reads a scenario file.
