@@ -661,11 +661,19 @@ impl<const N: usize> Runner<N> {
         let ts = 1.0 / scenario.sample_rate;
         // Controller.
         let c = &scenario.controller;
+        // The inertia each joint's gains are scaled by: the link side's diagonal of M(q0)
+        // plus the motor's B, which the rigid model already carries as armature.
         let m0 = *dynamics::crba(&true_model, &mut Workspace::<N>::new(), &q0);
+        let motor_side = params.is_flexible(n);
         let scaled = |factor: f64| {
             JointVector::<N>::from_fn(|i, _| {
                 if i < n {
-                    (m0[(i, i)] + params.motor_inertia[i]) * factor
+                    let b = if motor_side {
+                        params.motor_inertia[i]
+                    } else {
+                        0.0
+                    };
+                    (m0[(i, i)] + b) * factor
                 } else {
                     0.0
                 }
