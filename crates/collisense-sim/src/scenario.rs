@@ -1071,7 +1071,8 @@ impl<const N: usize> Runner<N> {
         &self.env.world
     }
 
-    fn react(&mut self, t: f64, desired: &Desired<N>, out: &MonitorOutput<N>) {
+    /// The reaction to a detection at `t`, planned from the measured link positions `q`.
+    fn react(&mut self, t: f64, q: &JointVector<N>, desired: &Desired<N>, out: &MonitorOutput<N>) {
         let n = self.robot.model.dof();
         match self.reaction {
             Reaction::None => {}
@@ -1085,31 +1086,8 @@ impl<const N: usize> Runner<N> {
                 });
             }
             Reaction::Retract { distance, duration } => {
-                // Move the contact point along the estimated force (away from the obstacle).
-                let q = self.sim.state.q;
-                let mut dq = JointVector::<N>::zeros();
-                if let Some(iso) = &out.isolation {
-                    if let (Some(b), Some(w)) = (iso.link.body, iso.wrench) {
-                        let f = w.force;
-                        if f.norm() > 1e-9 {
-                            let dx = f / f.norm() * distance;
-                            if let Ok(j) = dynamics::jacobian(
-                                &self.robot.model,
-                                &mut self.ws,
-                                &q,
-                                b,
-                                &Vec3::zeros(),
-                            ) {
-                                // dq = J_lin^T (J_lin J_lin^T + l^2)^-1 dx
-                                let jl = j.fixed_rows::<3>(0).into_owned();
-                                let a = jl * jl.transpose() + Mat3::identity() * 1e-4;
-                                if let Some(inv) = a.try_inverse() {
-                                    dq = jl.transpose() * (inv * dx);
-                                }
-                            }
-                        }
-                    }
-                }
+                let q = *q;
+                let dq = self.retraction(&q, out, distance);
                 let q1 = JointVector::<N>::from_fn(|i, _| if i < n { q[i] + dq[i] } else { 0.0 });
                 self.trajectory = Box::new(Quintic {
                     q0: q,
@@ -1119,6 +1097,66 @@ impl<const N: usize> Runner<N> {
                 });
             }
         }
+    }
+
+    /// The joint step of the retract reflex: the isolated link's origin moved by `distance`
+    /// along the force estimated there (61), `dq = J^T (J J^T + l^2)^-1 dx` on its linear
+    /// Jacobian. Where that cannot move it (a link whose origin lies on the axes of the
+    /// joints that carry it, e.g. links 1 and 2 of an arm, has a zero linear Jacobian and no
+    /// force estimate), the step goes along the residual `mu` over the joints that carry the
+    /// link: the contact point then moves along `J_c mu = J_c J_c^T F_ext`, which has a
+    /// positive component along the force, i.e. away from the obstacle, and the step is
+    /// scaled so no point of the link's collision shapes moves more than `distance`.
+    fn retraction(
+        &mut self,
+        q: &JointVector<N>,
+        out: &MonitorOutput<N>,
+        distance: f64,
+    ) -> JointVector<N> {
+        let zero = JointVector::<N>::zeros();
+        let Some(b) = out.isolation.as_ref().and_then(|iso| iso.link.body) else {
+            return zero;
+        };
+        let model = &self.robot.model;
+        let force = out
+            .isolation
+            .as_ref()
+            .and_then(|iso| iso.wrench)
+            .map(|w| w.force);
+        if let (Some(f), Ok(j)) = (
+            force,
+            dynamics::jacobian(model, &mut self.ws, q, b, &Vec3::zeros()),
+        ) {
+            if f.norm() > 1e-9 {
+                let dx = f / f.norm() * distance;
+                let jl = j.fixed_rows::<3>(0).into_owned();
+                let a = jl * jl.transpose() + Mat3::identity() * 1e-4;
+                if let Some(inv) = a.try_inverse() {
+                    let dq = jl.transpose() * (inv * dx);
+                    // Taken when it moves the origin by most of the distance.
+                    if (jl * dq).norm() >= 0.5 * distance {
+                        return dq;
+                    }
+                }
+            }
+        }
+        // Along mu over the joints that carry body b, bounded by the links' levers.
+        let mut dq = zero;
+        let mut k = Some(b);
+        while let Some(i) = k {
+            dq[i] = out.mu[i];
+            k = model.parent(i);
+        }
+        let mut reach = 0.0f64;
+        for shape in self.env.world.links.iter().filter(|l| l.body == b) {
+            if let Some(levers) = &shape.levers {
+                reach = reach.max(levers.iter().map(|&(i, l)| dq[i].abs() * l).sum());
+            }
+        }
+        if !(reach > 0.0 && reach.is_finite()) {
+            return zero;
+        }
+        dq * (distance / reach)
     }
 
     /// Plays the whole scenario, calling `on_sample` for every sample (and `progress(k, total)`).
@@ -1201,7 +1239,7 @@ impl<const N: usize> Runner<N> {
             }
             if let Some(o) = fire {
                 self.reaction_time = Some(t);
-                self.react(t, &desired, &o);
+                self.react(t, &mx.q, &desired, &o);
                 tau_m = self.controller.torque(
                     &self.sim.model,
                     &mut self.ws,
