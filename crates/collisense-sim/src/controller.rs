@@ -24,6 +24,29 @@ pub trait Controller<const N: usize> {
     ) -> JointVector<N>;
 }
 
+/// Fixed-point iterations for [`gravity_corrected_motor_position`]: each shrinks the error by
+/// `|dg/dq| / K_J`, below 1e-2 for a joint-torque-sensing arm, so 4 reach 1e-8 of `K_J^-1 g`.
+const MOTOR_POSITION_ITERATIONS: usize = 4;
+
+/// The gravity-corrected motor position `q_bar = theta - K_J^-1 g(q_bar)` (Ott,
+/// Albu-Schaeffer), equal to the link position `q` at rest: the static joint deflection
+/// removed from `theta`, by a fixed number of fixed-point steps from `q_bar = theta`.
+fn gravity_corrected_motor_position<const N: usize>(
+    model: &Model<N>,
+    ws: &mut Workspace<N>,
+    stiffness: &JointVector<N>,
+    theta: &JointVector<N>,
+) -> JointVector<N> {
+    let mut q_bar = *theta;
+    for _ in 0..MOTOR_POSITION_ITERATIONS {
+        let g = *dynamics::gravity(model, ws, &q_bar);
+        for i in 0..model.dof() {
+            q_bar[i] = theta[i] - g[i] / stiffness[i];
+        }
+    }
+    q_bar
+}
+
 /// Motor reference and gravity feedforward for a flexible-joint robot.
 fn motor_reference<const N: usize>(
     model: &Model<N>,
@@ -187,13 +210,20 @@ impl<const N: usize> Controller<N> for CartesianImpedance<N> {
         _d: &Desired<N>,
     ) -> JointVector<N> {
         let n = model.dof();
-        let Ok(j) = dynamics::jacobian(model, ws, &x.q, self.body, &self.point) else {
+        let (q, qd) = match &self.flexible {
+            Some(k) => (
+                gravity_corrected_motor_position(model, ws, k, &x.theta),
+                x.theta_dot,
+            ),
+            None => (x.q, x.qd),
+        };
+        let Ok(j) = dynamics::jacobian(model, ws, &q, self.body, &self.point) else {
             return JointVector::zeros();
         };
         let j = *j;
         let pose = ws.body_poses()[self.body];
         let pos = pose.act_point(&self.point);
-        let twist = j * x.qd;
+        let twist = j * qd;
         let v = Vec3::new(twist[0], twist[1], twist[2]);
         let w = Vec3::new(twist[3], twist[4], twist[5]);
         let (xd, vd) = (self.target)(t);
@@ -206,10 +236,10 @@ impl<const N: usize> Controller<N> for CartesianImpedance<N> {
             e[(1, 0)] - e[(0, 1)],
         ) * 0.5;
         let m = er * self.rotational.0 - w * self.rotational.1;
-        let g = *dynamics::gravity(model, ws, &x.q);
+        let g = *dynamics::gravity(model, ws, &q);
         let mut tau = JointVector::<N>::zeros();
         for c in 0..n {
-            let mut s = g[c] - self.null_damping * x.qd[c];
+            let mut s = g[c] - self.null_damping * qd[c];
             for r in 0..3 {
                 s += j[(r, c)] * f[r] + j[(r + 3, c)] * m[r];
             }
