@@ -1,0 +1,1361 @@
+//! The simulator's components one at a time, through the crate's public API on the real
+//! LWR asset (`assets/robots/lwr4.urdf` with its profile): the controllers, the retract
+//! reflex, the trajectories, the friction curve, each obstacle kind, simultaneous contacts and
+//! the ground truth they produce, scenario loading errors and seeded noise. No mocks: every
+//! test runs the real simulator, contact world or loader. Run in release mode.
+
+use std::path::{Path, PathBuf};
+
+use collisense_core::spatial::{Inertia, Mat3, Vec3};
+use collisense_core::{JointVector, Model, Workspace, dynamics};
+use collisense_model::{LoadError, Robot};
+use collisense_sim::friction::FrictionModel;
+use collisense_sim::{
+    ContactInfo, ContactWorld, JointParams, Obstacle, Quintic, RunSample, Runner, Scenario,
+    SimState, Simulator, Sinusoid, Trajectory, Waypoints,
+};
+
+const N: usize = 7;
+type V = JointVector<N>;
+
+/// Name the inline scenarios report in their errors.
+const FILE: &str = "<components>";
+
+fn robots() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/robots")
+}
+
+/// The LWR asset with its profile (flexible joints, motor friction, sensor specs).
+fn lwr4() -> Robot<N> {
+    let dir = robots();
+    let profile = dir.join("lwr4.profile.toml");
+    Robot::<N>::from_urdf(dir.join("lwr4.urdf"), Some(profile.as_path()))
+        .expect("assets/robots/lwr4.urdf and its profile load")
+}
+
+/// An inline scenario on the LWR: `body` is everything after the robot line.
+fn scenario(body: &str) -> Scenario {
+    let text = format!("name = \"components\"\nrobot = \"../robots/lwr4.urdf\"\n{body}");
+    Scenario::from_str_named(&text, FILE).unwrap_or_else(|e| panic!("inline scenario: {e}"))
+}
+
+fn runner(body: &str) -> Runner<N> {
+    Runner::new(&scenario(body), lwr4(), FILE).unwrap_or_else(|e| panic!("runner: {e}"))
+}
+
+/// The error an inline scenario gives, from parsing or from preparing it.
+fn load_error(body: &str) -> LoadError {
+    let text = format!("name = \"components\"\nrobot = \"../robots/lwr4.urdf\"\n{body}");
+    let sc = match Scenario::from_str_named(&text, FILE) {
+        Ok(sc) => sc,
+        Err(e) => return e,
+    };
+    match Runner::new(&sc, lwr4(), FILE) {
+        Ok(_) => panic!("the scenario loads, but it should not:\n{body}"),
+        Err(e) => e,
+    }
+}
+
+fn v(x: [f64; N]) -> V {
+    V::from_column_slice(&x)
+}
+
+fn toml_list(x: &V) -> String {
+    let s: Vec<String> = x.iter().map(|v| format!("{v:?}")).collect();
+    format!("[{}]", s.join(", "))
+}
+
+fn body_of(robot: &Robot<N>, link: &str) -> usize {
+    robot
+        .link(link)
+        .and_then(|l| l.body)
+        .unwrap_or_else(|| panic!("{link} is a movable link of the LWR"))
+}
+
+/// World position of `point` (body frame) of `body` at `q`.
+fn point_at(model: &Model<N>, q: &V, body: usize, point: &Vec3) -> Vec3 {
+    let mut ws = Workspace::<N>::new();
+    dynamics::forward_kinematics(model, &mut ws, q);
+    ws.body_poses()[body].act_point(point)
+}
+
+/// `sum_c J_c(q)^T f_c` over the contacts, each Jacobian computed afresh (6).
+fn sum_jt_f(model: &Model<N>, q: &V, contacts: &[ContactInfo]) -> V {
+    let mut ws = Workspace::<N>::new();
+    let mut tau = V::zeros();
+    for c in contacts {
+        let j = *dynamics::jacobian(model, &mut ws, q, c.body, &c.point_local)
+            .expect("the contact body is on the model");
+        let w = nalgebra::SVector::<f64, 6>::new(c.force.x, c.force.y, c.force.z, 0.0, 0.0, 0.0);
+        tau += j.transpose() * w;
+    }
+    tau
+}
+
+/// A bent LWR pose away from singularities (the start of Figs. 17 and 19).
+const BENT: [f64; N] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0];
+
+// --- Controllers -------------------------------------------------------------------------
+
+/// Computed torque `tau = M(q) (qdd_d + K_d e_dot + K_p e) + C qd + g` with the exact model
+/// linearises and decouples the arm: started 0.03-0.05 rad off a held pose, every joint's
+/// error follows the critically damped `e(t) = e0 (1 + w t) exp(-w t)` (w = 20 rad/s), with
+/// no cross-coupling through the inertia matrix.
+#[test]
+fn computed_torque_gives_linear_decoupled_error_dynamics() {
+    let q0 = v(BENT);
+    let mut r = runner(&format!(
+        "rigid = true\nfrictionless = true\nduration = 0.5\nq0 = {}\n\
+         [controller]\nkind = \"computed_torque\"\nomega = 20.0\nzeta = 1.0\n",
+        toml_list(&q0)
+    ));
+    let e0 = v([0.05, -0.04, 0.03, 0.05, -0.05, 0.04, 0.03]);
+    r.sim.state = SimState::at_rest(q0 + e0);
+    let w = 20.0;
+    let mut worst = 0.0f64;
+    for s in r.collect() {
+        let t = s.measured.t;
+        let expected = e0 * ((1.0 + w * t) * (-w * t).exp());
+        let e = s.truth.state.q - q0;
+        worst = worst.max(((e - expected).abs().component_div(&e0.abs())).max());
+    }
+    println!("computed torque: max |e - e0 (1 + w t) exp(-w t)| / |e0| = {worst:.2e}");
+    // The only departure from the continuous law is the zero-order hold of the 1 kHz
+    // controller: the torque lags the state by half a period T on average, an error of order
+    // w T / 2 = 1 % of the response; cross-coupling through M(q) or a wrong term would show
+    // at the size of e0 itself.
+    assert!(worst < 0.01, "relative departure {worst}");
+}
+
+/// Joint impedance with dynamics feedforward `tau = K e + D e_dot + g(q) + [NE(q_d, qd_d,
+/// qdd_d) - g(q_d)]`: the exact feedforward makes `q = q_d` a solution, so a fast 1 s quintic
+/// (peak 1.9 rad/s on joint 2) is tracked within the zero-order hold's error, at least 20x
+/// better than the same gains without the feedforward (PD + gravity).
+#[test]
+fn joint_impedance_feedforward_tracks_a_fast_quintic() {
+    let q0 = v(BENT);
+    let q1 = q0 + v([0.6, 1.0, -0.5, 0.8, 0.7, -0.6, 0.9]);
+    let track = |kind: &str| {
+        let mut r = runner(&format!(
+            "rigid = true\nfrictionless = true\nduration = 1.4\nq0 = {}\n\
+             [controller]\nkind = \"{kind}\"\nomega = 30.0\nzeta = 1.0\n\
+             [trajectory]\nkind = \"quintic\"\nq1 = {}\nt0 = 0.1\nduration = 1.0\n",
+            toml_list(&q0),
+            toml_list(&q1)
+        ));
+        r.collect()
+            .iter()
+            .map(|s| (s.truth.state.q - s.measured.q_des).amax())
+            .fold(0.0, f64::max)
+    };
+    let (ji, pd) = (track("joint_impedance"), track("pd_gravity"));
+    println!("max |q - q_d|: joint impedance {ji:.3e} rad, PD + gravity {pd:.3e} rad");
+    // Zero-order hold: qdd_d of the quintic moves by its jerk (60 |dq| / T^3 = 60 rad/s^3
+    // at most) times T = 1 ms within a period, a torque error of M jerk T / 2 that the
+    // K = M w^2 spring turns into jerk T / (2 w^2) = 3e-5 rad; 1e-4 rad leaves room for the
+    // armature-dominated joints' coupling.
+    assert!(ji < 1e-4, "joint impedance tracking error {ji} rad");
+    assert!(ji * 20.0 < pd, "the feedforward must matter: {ji} vs {pd}");
+}
+
+/// Joint impedance is a joint-space spring: a constant external joint torque (a scripted
+/// load) deflects the arm at rest by exactly `K^-1 tau_ext` per joint, gravity being
+/// compensated at the actual `q` and the feedforward vanishing at rest.
+#[test]
+fn joint_impedance_deflects_by_k_inverse_tau_ext() {
+    let q0 = v(BENT);
+    let k = v([2000.0, 2000.0, 1000.0, 1000.0, 300.0, 300.0, 300.0]);
+    // Damping for zeta ~ 1 on the rigid LWR, whose inertia is dominated by the armature B
+    // (16, 16, 8, 8, 2, 2, 2 kg m^2): d = 2 sqrt(K (M_ii + B_i)).
+    let robot = lwr4();
+    let b = JointParams::<N>::from_profile(&robot.profile_or_rigid()).motor_inertia;
+    let m = *dynamics::crba(&robot.model, &mut Workspace::<N>::new(), &q0);
+    let d = V::from_fn(|i, _| 2.0 * (k[i] * (m[(i, i)] + b[i])).sqrt());
+    let tau = v([6.0, -8.0, 3.0, 4.0, -1.5, 1.2, 0.9]);
+    let mut r = runner(&format!(
+        "rigid = true\nfrictionless = true\nduration = 2.5\nq0 = {}\n\
+         [controller]\nkind = \"joint_impedance\"\nkp = {}\nkd = {}\n\
+         [[loads]]\ntorque = {}\nstart = 0.1\nend = 10.0\nramp = 0.2\n",
+        toml_list(&q0),
+        toml_list(&k),
+        toml_list(&d),
+        toml_list(&tau)
+    ));
+    let samples = r.collect();
+    let last = samples.last().expect("samples");
+    assert!((last.truth.tau_ext - tau).amax() < 1e-12, "the load is on");
+    let deflection = last.truth.state.q - q0;
+    let expected = tau.component_div(&k);
+    let err = (deflection - expected)
+        .abs()
+        .component_div(&expected.abs())
+        .max();
+    println!(
+        "deflection {:?}\nK^-1 tau  {:?}\nworst relative error {err:.2e}, |qd| {:.1e}",
+        deflection.as_slice(),
+        expected.as_slice(),
+        last.truth.state.qd.amax()
+    );
+    // At rest the law is exactly K (q_d - q) + tau_ext = 0; what is left is the transient,
+    // critically damped at >= 10 rad/s (the slowest joint, sqrt(1000 / (8 + M_33))): after
+    // 2.2 s it is below 23 exp(-22) = 6e-9 of the deflection; 1e-6 relative leaves room for
+    // the coupled modes being only near critical, and any error in K, g(q) or the
+    // feedforward would show at 1e-2 or more.
+    assert!(err < 1e-6, "deflection off by {err} relative");
+}
+
+/// Cartesian impedance (Fig. 13): the controlled point follows a straight-line target
+/// (5 cm in x, -3 cm in z over 0.5 s) to its end, and a constant force at the point then
+/// displaces it by `K_x^-1 F` per world axis with the orientation held, since with a
+/// full-rank Jacobian the static balance `J^T ([K_x (x_d - x) + F; K_r e_R]) = 0` leaves no
+/// other solution.
+#[test]
+fn cartesian_impedance_reaches_its_target_and_yields_k_inverse_f() {
+    let robot = lwr4();
+    let flange = robot.link("lwr_flange").expect("flange").clone();
+    let body = flange.body.expect("flange on a movable body");
+    let point = flange.placement.trans;
+    let q0 = v(BENT);
+    // The rigid LWR carries the reflected motor inertia as armature: the Cartesian inertia
+    // Lambda = (J M^-1 J^T)^-1 at the flange is 261 kg along x here (41-51 kg along y, z;
+    // 3.8-5.2 kg m^2 in rotation). Critical damping per axis, D = 2 sqrt(K Lambda_ii).
+    let b = JointParams::<N>::from_profile(&robot.profile_or_rigid()).motor_inertia;
+    let model = robot.model.with_armature(b.as_slice()).expect("armature");
+    let lambda = {
+        let mut ws = Workspace::<N>::new();
+        let m = *dynamics::crba(&model, &mut ws, &q0);
+        let j = *dynamics::jacobian(&model, &mut ws, &q0, body, &point).expect("J");
+        (j * m.try_inverse().expect("M > 0") * j.transpose())
+            .try_inverse()
+            .expect("J of full rank")
+    };
+    let kx = Vec3::new(4000.0, 2500.0, 3000.0);
+    let damping = Vec3::from_fn(|i, _| 2.0 * (kx[i] * lambda[(i, i)]).sqrt());
+    let kr = 150.0;
+    let dr = 2.0 * (kr * (3..6).map(|i| lambda[(i, i)]).fold(0.0, f64::max)).sqrt();
+    let (force, dx) = (Vec3::new(10.0, -8.0, 12.0), Vec3::new(0.05, 0.0, -0.03));
+    let vec3 = |x: &Vec3| format!("[{:?}, {:?}, {:?}]", x.x, x.y, x.z);
+    let mut r = runner(&format!(
+        "rigid = true\nfrictionless = true\nduration = 6.0\nq0 = {}\n\
+         [controller]\nkind = \"cartesian_impedance\"\nlink = \"lwr_flange\"\n\
+         stiffness = {}\ndamping = {}\nrotational = [{kr:?}, {dr:?}]\nnull_damping = 5.0\n\
+         [trajectory]\nkind = \"cartesian\"\npoints = [[0.1, 0.6, {:?}, {:?}, {:?}]]\n\
+         [[loads]]\nlink = \"lwr_flange\"\nforce = {}\nstart = 3.0\nend = 10.0\n",
+        toml_list(&q0),
+        vec3(&kx),
+        vec3(&damping),
+        dx.x,
+        dx.y,
+        dx.z,
+        vec3(&force),
+    ));
+    let model = r.sim.model.clone();
+    let pose = |q: &V| {
+        let mut ws = Workspace::<N>::new();
+        dynamics::forward_kinematics(&model, &mut ws, q);
+        ws.body_poses()[body]
+    };
+    let (x0, rot0) = (pose(&q0).act_point(&point), pose(&q0).rot);
+    let samples = r.collect();
+    let before = samples
+        .iter()
+        .rev()
+        .find(|s| s.measured.t < 3.0 - 1e-9)
+        .expect("a sample before the force");
+    let reached = pose(&before.truth.state.q).act_point(&point) - x0;
+    let last = samples.last().expect("samples");
+    let yielded = pose(&last.truth.state.q).act_point(&point) - x0 - dx;
+    let expected = force.component_div(&kx);
+    let tilt = |q: &V| {
+        (0.5 * ((rot0.transpose() * pose(q).rot).trace() - 1.0))
+            .clamp(-1.0, 1.0)
+            .acos()
+    };
+    let (tilt_before, tilt_after) = (tilt(&before.truth.state.q), tilt(&last.truth.state.q));
+    let err = (yielded - expected)
+        .abs()
+        .component_div(&expected.abs())
+        .max();
+    println!(
+        "damping {:?}, rotational {dr:.1}\nreached {:?} (target {:?}), yielded {:?} (K^-1 F {:?}), \
+         worst {err:.2e} relative; orientation change {tilt_before:.1e} / {tilt_after:.1e} rad; \
+         final |qd| {:.1e} rad/s",
+        damping.as_slice(),
+        reached.as_slice(),
+        dx.as_slice(),
+        yielded.as_slice(),
+        expected.as_slice(),
+        last.truth.state.qd.amax(),
+    );
+    // The slowest task mode (x: 4000 N/m on 261 kg, 3.9 rad/s, critically damped) decays as
+    // (1 + w t) exp(-w t): 9e-4 after the 2.4 s to the force, 1e-4 after the 3 s to the end,
+    // of the 5 cm move and the 3-4 mm deflections. The null space (one direction of the
+    // 7-joint arm) has no stiffness and only the 5 N m s/rad joint damping against up to
+    // 16 kg m^2 of armature: its slow drift keeps the point a few um off the static balance
+    // (2e-5 m on the move and 0.2 % on the deflections when measured). 0.1 mm and 1 % (40 um)
+    // hold that with a margin, where a wrong stiffness or an uncompensated gravity would miss
+    // by the deflection itself.
+    assert!(
+        (reached - dx).amax() < 1e-4,
+        "target not reached: {reached:?}"
+    );
+    assert!(err < 0.01, "deflection off by {err} relative");
+    // The rotational spring holds the flange's orientation: K_r e_R = 0 at rest (1e-3 rad
+    // is what the residual transient leaves; an unheld orientation drifts by 1e-2 rad).
+    assert!(
+        tilt_before < 1e-3 && tilt_after < 1e-3,
+        "orientation changed"
+    );
+}
+
+/// The default PD gains scale with each joint's inertia at `q0`: `K_p,i = (M_ii(q0) + B_i)
+/// w^2`, with the motor's `B_i` counted once (the rigid model carries it as armature; it was
+/// counted twice, 1.9x the stiffness on joint 1). Read off the first held torque: started at
+/// rest `e0` off `q0`, the arm accelerates by `M^-1 K_p e0` over the first 1 ms, before the
+/// damping or the gravity's change act.
+#[test]
+fn pd_gains_scale_with_the_joint_inertia_once() {
+    let q0 = v(BENT);
+    let w = 10.0;
+    let mut r = runner(&format!(
+        "rigid = true\nfrictionless = true\nduration = 0.002\nq0 = {}\n\
+         [controller]\nkind = \"pd_gravity\"\nomega = {w:?}\nzeta = 0.9\n",
+        toml_list(&q0)
+    ));
+    let e0 = v([0.01, 0.01, -0.01, 0.01, 0.01, -0.01, 0.01]);
+    r.sim.state = SimState::at_rest(q0 - e0);
+    let model = r.sim.model.clone();
+    let samples = r.collect();
+    let mut ws = Workspace::<N>::new();
+    let m0 = *dynamics::crba(&model, &mut ws, &q0);
+    let m = *dynamics::crba(&model, &mut ws, &(q0 - e0));
+    let qdd = samples[1].truth.state.qd / 1e-3;
+    let kp = (m * qdd).component_div(&e0);
+    let mut worst = 0.0f64;
+    for i in 0..N {
+        let expected = m0[(i, i)] * w * w;
+        worst = worst.max((kp[i] / expected - 1.0).abs());
+        println!(
+            "joint {}: K_p {:.1}, (M_ii + B_i) w^2 {expected:.1}",
+            i + 1,
+            kp[i]
+        );
+    }
+    // Within the first period the held torque is K_p e0 + g(q0 - e0); what moves it is the
+    // change of g and of M over a displacement of qdd T^2 / 2 ~ 1e-6 rad, and the Coriolis
+    // terms of qd ~ 1e-4 rad/s: 1e-3 relative bounds them, where B counted twice is 90 %.
+    assert!(worst < 1e-3, "gains off by {worst} relative");
+}
+
+/// On flexible joints the Cartesian impedance acts on the motor side (Ott, Albu-Schaeffer):
+/// its law on `(theta, theta_dot)` is the rigid law on the gravity-corrected motor position
+/// `q_bar = theta - K_J^-1 g(q_bar)` and `theta_dot`, and it does not read the link side. At
+/// rest `q_bar` is the link position `q`, so the two laws agree there whatever the measured
+/// link side says; in closed loop the flexible LWR reaches the target with its link side.
+#[test]
+fn cartesian_impedance_on_flexible_joints_acts_on_the_motor_side() {
+    use collisense_sim::{CartesianImpedance, Controller};
+    let robot = lwr4();
+    let flange = robot.link("lwr_flange").expect("flange").clone();
+    let body = flange.body.expect("flange on a movable body");
+    let point = flange.placement.trans;
+    let k = JointParams::<N>::from_profile(&robot.profile_or_rigid()).stiffness;
+    let model = robot.model.clone();
+    let law = |flexible: Option<V>| CartesianImpedance::<N> {
+        body,
+        point,
+        stiffness: Vec3::new(2000.0, 2000.0, 2000.0),
+        damping: Vec3::new(300.0, 200.0, 200.0),
+        rotational: (100.0, 10.0),
+        rotation: Mat3::identity(),
+        null_damping: 2.0,
+        target: Box::new(|_| (Vec3::new(0.3, 0.1, 0.5), Vec3::zeros())),
+        flexible,
+    };
+    let mut ws = Workspace::<N>::new();
+    let q = v(BENT);
+    let g = *dynamics::gravity(&model, &mut ws, &q);
+    let theta = q + g.component_div(&k);
+    let theta_dot = v([0.1, -0.2, 0.3, 0.1, -0.1, 0.2, 0.3]);
+    let desired = (q, V::zeros(), V::zeros());
+    // The link side deliberately wrong: the flexible law must not read it.
+    let flexible = law(Some(k)).torque(
+        &model,
+        &mut ws,
+        0.0,
+        &SimState {
+            q: q + V::from_element(0.3),
+            qd: V::from_element(9.0),
+            theta,
+            theta_dot,
+        },
+        &desired,
+    );
+    let rigid = law(None).torque(
+        &model,
+        &mut ws,
+        0.0,
+        &SimState {
+            q,
+            qd: theta_dot,
+            theta,
+            theta_dot,
+        },
+        &desired,
+    );
+    let diff = (flexible - rigid).amax() / rigid.amax();
+    println!("flexible law vs rigid law at q_bar = q: {diff:.1e} relative");
+    // Four fixed-point steps leave (|dg/dq| / K_J)^4 ~ 1e-8 of K_J^-1 g ~ 1e-3 rad in q_bar.
+    assert!(diff < 1e-8, "the laws differ by {diff} relative");
+
+    // Closed loop on the flexible arm: 4 cm in x, 2 cm in z over 0.5 s, held to 6 s.
+    let mut r = runner(&format!(
+        "frictionless = true\nduration = 6.0\nq0 = {}\n\
+         [controller]\nkind = \"cartesian_impedance\"\nlink = \"lwr_flange\"\n\
+         stiffness = [2000.0, 2000.0, 2000.0]\ndamping = [1400.0, 600.0, 600.0]\n\
+         rotational = [150.0, 30.0]\nnull_damping = 5.0\n\
+         [trajectory]\nkind = \"cartesian\"\npoints = [[0.1, 0.6, 0.04, 0.0, 0.02]]\n",
+        toml_list(&q)
+    ));
+    let x0 = point_at(&r.sim.model.clone(), &q, body, &point);
+    let model = r.sim.model.clone();
+    let last = r.collect().pop().expect("samples");
+    let reached = point_at(&model, &last.truth.state.q, body, &point) - x0;
+    println!(
+        "flexible closed loop: reached {:?}, final |qd| {:.1e}",
+        reached.as_slice(),
+        last.truth.state.qd.amax()
+    );
+    // At rest q_bar = q, so the link-side point sits on the target. The slowest mode is
+    // still 0.12 mm off at 3 s and 0.6 um at 6 s (measured); 10 um leaves it room, where the
+    // law on the uncorrected theta would leave the point off by J K_J^-1 g (about 1 mm).
+    assert!(
+        (reached - Vec3::new(0.04, 0.0, 0.02)).amax() < 1e-5,
+        "target not reached: {reached:?}"
+    );
+}
+
+// --- Reaction ----------------------------------------------------------------------------
+
+/// The retract reflex (the `[reaction]` alternative to Fig. 15's stop): on detection the
+/// robot moves the isolated link's origin `distance` (5 cm) along the contact force estimated
+/// there (61), away from the obstacle: the contact ends and stays ended, and the link's origin
+/// ends 5 cm along the estimate. The arm swings into a wall; the survey's thresholds
+/// (0.05 tau_J,max, Sec. VII-E).
+#[test]
+fn retract_moves_the_link_away_along_the_estimated_force() {
+    let mut r = runner(&wall_swing(SURVEY_THRESHOLDS, RETRACT));
+    let samples = r.collect();
+    let t_det = r.reaction_time.expect("the wall contact is detected");
+    let first_contact = samples
+        .iter()
+        .find(|s| !s.truth.contacts.is_empty())
+        .map(|s| s.measured.t)
+        .expect("the arm hits the wall");
+    let fired = samples
+        .iter()
+        .find(|s| (s.measured.t - t_det).abs() < 1e-9)
+        .expect("the sample that fired");
+    let iso = fired.outputs[0].isolation.expect("isolation on detection");
+    let link = iso.link.body.expect("an isolated link");
+    let f_hat = iso.wrench.expect("an estimated wrench").force;
+    let f_true: Vec3 = fired.truth.contacts.iter().map(|c| c.force).sum();
+    let cos = f_hat.dot(&f_true) / (f_hat.norm() * f_true.norm());
+    let model = &r.sim.model;
+    let start = point_at(model, &fired.truth.state.q, link, &Vec3::zeros());
+    let last = samples.last().expect("samples");
+    let moved = point_at(model, &last.truth.state.q, link, &Vec3::zeros()) - start;
+    let last_contact = samples
+        .iter()
+        .rev()
+        .find(|s| !s.truth.contacts.is_empty())
+        .map(|s| s.measured.t)
+        .unwrap_or(0.0);
+    println!(
+        "contact {first_contact:.3} s, detected {t_det:.3} s, isolated body {link}, F^ {:?}, \
+         F {:?}, cos = {cos:.3}; moved {:?} ({:.4} m); last contact {last_contact:.3} s, \
+         final |qd| {:.1e}",
+        f_hat.as_slice(),
+        f_true.as_slice(),
+        moved.as_slice(),
+        moved.norm(),
+        last.truth.state.qd.amax()
+    );
+    assert!(t_det - first_contact < 0.01, "detected late");
+    // The estimate points the way the wall pushes (the wall's normal, +x): the observer's
+    // residual grows along J^T F while the contact builds up; cos > 0.9 (25 deg) allows the
+    // minimum-norm wrench at a link that sees only 4 of the 7 joints.
+    assert!(cos > 0.9, "estimated force direction off: cos = {cos}");
+    // Away: no contact after the retraction has had 0.15 s (half its duration) to act.
+    assert!(
+        last_contact < t_det + 0.15,
+        "still touching at {last_contact} s"
+    );
+    // Along the estimate, by the distance: the damped least squares (lambda^2 = 1e-4 against
+    // J J^T eigenvalues > 0.04 m^2 here) shortens the step by < 0.3 %, and link 4's origin
+    // can move in the x-z plane only on its circle about joint 2, at 3.6 deg from F^ here
+    // (cos 0.998): the step along F^ is 0.95-1.02 of 5 cm and the link ends within 6 deg of
+    // F^'s line (PD + gravity without friction ends exactly on its goal).
+    let along = moved.dot(&f_hat) / f_hat.norm();
+    let across = (moved - f_hat * (along / f_hat.norm())).norm();
+    println!("along F^ {along:.4} m, across {across:.4} m");
+    assert!(
+        (0.95 * 0.05..=1.02 * 0.05).contains(&along),
+        "moved {along} m along F^, planned 0.05 m"
+    );
+    assert!(across < 0.1 * along, "moved {across} m across F^");
+    assert!(moved.dot(&f_true) > 0.0, "moved into the wall");
+}
+
+/// The retract reflex also works where the force cannot be estimated at the isolated link.
+/// With 5 N m thresholds (any of 4-10 N m) the wall impact of [`wall_swing`] is detected at
+/// its first sample with only joint 2 above threshold, so (58) isolates link 2, whose origin lies on the axes
+/// of joints 1 and 2: its linear Jacobian is zero and so is the force estimated there. The
+/// step along the force would be `dq = 0` (it was, and the arm stayed pressed on the wall
+/// with 9 N); the step along `mu` moves the contact point with `J_c J_c^T F_ext`, away from
+/// the wall, and the contact ends within the retraction's first half.
+#[test]
+fn retract_isolated_on_link_2_still_retracts() {
+    let mut r = runner(&wall_swing("5.0", RETRACT));
+    let samples = r.collect();
+    let t_det = r.reaction_time.expect("detected");
+    let fired = samples
+        .iter()
+        .find(|s| (s.measured.t - t_det).abs() < 1e-9)
+        .expect("the sample that fired");
+    let iso = fired.outputs[0].isolation.expect("isolation");
+    println!(
+        "detected {t_det:.3} s, isolated body {:?}, F^ {:?}",
+        iso.link.body,
+        iso.wrench.map(|w| w.force)
+    );
+    assert_eq!(iso.link.body, Some(1), "this case isolates link 2 (body 1)");
+    let last_contact = samples
+        .iter()
+        .rev()
+        .find(|s| !s.truth.contacts.is_empty())
+        .map_or(0.0, |s| s.measured.t);
+    println!("last contact {last_contact:.3} s");
+    assert!(
+        last_contact < t_det + 0.15,
+        "still touching at {last_contact} s"
+    );
+    let last = samples.last().expect("samples");
+    assert!(
+        last.truth.contacts.is_empty(),
+        "still pressing the wall with {:?} N at the end",
+        last.truth
+            .contacts
+            .iter()
+            .map(|c| c.force.norm())
+            .collect::<Vec<_>>()
+    );
+}
+
+/// The survey's thresholds (Sec. VII-E): 0.05 tau_J,max per joint.
+const SURVEY_THRESHOLDS: &str = "{ fraction_of_torque_limit = 0.05 }";
+
+/// A 5 cm retraction over 0.3 s on the first detection of the monitor `momentum`.
+const RETRACT: &str =
+    "[reaction]\nkind = \"retract\"\nmonitor = \"momentum\"\ndistance = 0.05\nduration = 0.3\n";
+
+/// The arm swinging joint 2 (upright, from -0.3 to 0.5 rad over 1.5 s, PD + gravity, rigid
+/// and frictionless, ideal sensors) into a wall whose face is the plane x = -0.3 m, with a link
+/// momentum observer (K_O = 50, the given thresholds, isolation on), and `extra` appended.
+fn wall_swing(thresholds: &str, extra: &str) -> String {
+    format!(
+        "rigid = true\nfrictionless = true\nduration = 1.6\n\
+         q0 = [0.0, -0.3, 0.0, 0.0, 0.0, 0.0, 0.0]\n\
+         [controller]\nkind = \"pd_gravity\"\nomega = 30.0\nzeta = 0.9\n\
+         [trajectory]\nkind = \"quintic\"\nq1 = [0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0]\nt0 = 0.0\nduration = 1.5\n\
+         [[obstacles]]\nkind = \"wall\"\nposition = [{WALL_X}, 0.0, 0.9]\nhalf_extents = [0.02, 0.5, 0.5]\n\
+         [[monitor]]\nname = \"momentum\"\nmethod = \"momentum_observer\"\ntorque = \"joint\"\n\
+         gain = 50.0\nthresholds = {thresholds}\nisolation = true\n{extra}"
+    )
+}
+
+/// Centre of the [`wall_swing`] wall (its face at x = -0.30 m).
+const WALL_X: f64 = -0.32;
+
+// --- Trajectories ------------------------------------------------------------------------
+
+/// The rest-to-rest quintic (Sec. VII-E) starts at `q0` and ends at `q1` with zero velocity
+/// and acceleration at both ends, holds outside `[t0, t0 + T]`, peaks at `1.875 |dq| / T`
+/// mid-way, and its velocity and acceleration are the derivatives of its position.
+#[test]
+fn quintic_is_rest_to_rest() {
+    let q = Quintic::<N> {
+        q0: v(BENT),
+        q1: v(BENT) + v([0.6, 1.0, -0.5, 0.8, 0.7, -0.6, 0.9]),
+        t0: 0.3,
+        duration: 1.7,
+    };
+    let end = q.t0 + q.duration;
+    let exact = |a: &V, b: &V| (a - b).amax();
+    for (t, goal) in [(q.t0, q.q0), (end, q.q1), (0.0, q.q0), (end + 1.0, q.q1)] {
+        let (p, pd, pdd) = q.sample(t);
+        // Endpoints to rounding (|q| ~ 2 rad: 1e-15 is a few ulp).
+        assert!(exact(&p, &goal) < 1e-15, "q({t}) = {p:?}");
+        assert!(pd.amax() < 1e-15 && pdd.amax() < 1e-15, "moving at {t}");
+    }
+    // Mid-way: half the move at the peak speed 1.875 |dq| / T and zero acceleration.
+    let (p, pd, pdd) = q.sample(q.t0 + 0.5 * q.duration);
+    assert!(exact(&p, &((q.q0 + q.q1) * 0.5)) < 1e-15);
+    assert!(exact(&pd.abs(), &q.peak_speed()) < 1e-14);
+    assert!(pdd.amax() < 1e-13);
+    assert_derivatives_consistent(&q, q.t0 + 0.01, end - 0.01);
+}
+
+/// Waypoints pass through every point at its time, at rest there (each segment a
+/// rest-to-rest quintic), hold the first point before it and the last after it, and are
+/// continuous. Through a scenario as well: the desired position streamed at the waypoint
+/// sample times is the waypoint itself.
+#[test]
+fn waypoints_pass_through_their_points() {
+    let pts = vec![
+        (0.0, v(BENT)),
+        (0.4, v([0.3, 0.6, 0.0, -1.0, 0.2, 0.6, 0.0])),
+        (1.0, v([0.3, 0.8, -0.4, -1.0, 0.2, 0.4, 0.5])),
+        (1.3, v([-0.2, 0.7, 0.0, -1.4, 0.0, 0.7, 0.0])),
+    ];
+    let w = Waypoints::<N> {
+        points: pts.clone(),
+    };
+    for (t, p) in &pts {
+        let (q, qd, qdd) = w.sample(*t);
+        assert!((q - p).amax() < 1e-15, "q({t}) = {q:?}, waypoint {p:?}");
+        assert!(
+            qd.amax() < 1e-14 && qdd.amax() < 1e-12,
+            "not at rest at {t}"
+        );
+    }
+    assert_eq!(w.sample(-1.0).0, pts[0].1);
+    assert_eq!(w.sample(5.0), (pts[3].1, V::zeros(), V::zeros()));
+    // Continuous across the joins: at rest there, each quintic moves by 10 |dq| (h / T)^3
+    // within h = 1e-5 s of its ends (< 1e-12 rad here); taking the wrong segment would jump
+    // by the waypoint spacing (0.2-0.5 rad).
+    for (t, _) in &pts[1..3] {
+        let jump = (w.sample(t - 1e-5).0 - w.sample(t + 1e-5).0).amax();
+        assert!(jump < 1e-8, "jump {jump} at {t}");
+    }
+    for seg in pts.windows(2) {
+        assert_derivatives_consistent(&w, seg[0].0 + 0.01, seg[1].0 - 0.01);
+    }
+    // The same waypoints from a scenario (the runner adds q0 at t = 0).
+    let points: Vec<String> = pts[1..]
+        .iter()
+        .map(|(t, q)| {
+            let mut row = vec![format!("{t:?}")];
+            row.extend(q.iter().map(|x| format!("{x:?}")));
+            format!("[{}]", row.join(", "))
+        })
+        .collect();
+    let mut r = runner(&format!(
+        "rigid = true\nfrictionless = true\nduration = 1.4\nq0 = {}\n\
+         [controller]\nkind = \"pd_gravity\"\n\
+         [trajectory]\nkind = \"waypoints\"\npoints = [{}]\n",
+        toml_list(&pts[0].1),
+        points.join(", ")
+    ));
+    let samples = r.collect();
+    for (t, p) in &pts {
+        let s = samples
+            .iter()
+            .find(|s| (s.measured.t - t).abs() < 1e-9)
+            .expect("a sample at the waypoint time");
+        assert!(
+            (s.measured.q_des - p).amax() < 1e-15,
+            "scenario q_d({t}) = {:?}",
+            s.measured.q_des
+        );
+        assert!(s.measured.qd_des.amax() < 1e-14, "scenario at rest at {t}");
+    }
+}
+
+/// The per-joint sinusoid starts at `q0` at t = 0 and its velocity and acceleration are the
+/// derivatives of its position.
+#[test]
+fn sinusoid_starts_at_q0_with_consistent_derivatives() {
+    let s = Sinusoid::<N> {
+        q0: v(BENT),
+        amplitude: v([0.3, 0.2, 0.4, 0.25, 0.5, 0.3, 0.6]),
+        omega: v([1.0, 2.0, 3.0, 1.5, 2.5, 4.0, 5.0]),
+        phase: v([0.0, 0.5, 1.0, -0.7, 2.0, 0.1, -1.2]),
+    };
+    assert!((s.sample(0.0).0 - s.q0).amax() < 1e-15);
+    assert_derivatives_consistent(&s, 0.0, 3.0);
+}
+
+/// Central differences of `q` and `qd` over `[a, b]` against `qd` and `qdd`. With h = 1e-5 s
+/// the truncation error is `h^2 / 6` times the next derivative (at most 1.1e3 rad/s^3 and
+/// 2.2e4 rad/s^4, on the 0.3 s waypoint segment): < 4e-7; rounding adds `eps |q| / h`
+/// ~ 1e-10. 1e-6 then separates a consistent triple from a wrong factor anywhere.
+fn assert_derivatives_consistent(tr: &dyn Trajectory<N>, a: f64, b: f64) {
+    let h = 1e-5;
+    for k in 0..=50 {
+        let t = a + (b - a) * k as f64 / 50.0;
+        let (p0, v0, _) = tr.sample(t - h);
+        let (_, vm, am) = tr.sample(t);
+        let (p1, v1, _) = tr.sample(t + h);
+        let dv = ((p1 - p0) / (2.0 * h) - vm).amax();
+        let da = ((v1 - v0) / (2.0 * h) - am).amax();
+        assert!(dv < 1e-6, "qd off by {dv} at {t}");
+        assert!(da < 1e-6 * (1.0 + am.amax()), "qdd off by {da} at {t}");
+    }
+}
+
+// --- Friction ----------------------------------------------------------------------------
+
+/// The Stribeck-viscous friction law `tau_F(v) = (F_c + F_s exp(-(v/v_s)^2)) sgn(v) + F_v v`:
+/// the level is `F_c + F_s` at rest, `F_c + F_s / e` at `v_s`, falls monotonically to `F_c`,
+/// and is even in `v`. Simulated on the LWR's joint 1 (vertical axis, the other joints held
+/// by stiction), a constant torque below the breakaway `F_c + F_s` does not move the joint,
+/// one above it does, and the joint then slides at the velocity where the drive balances
+/// the whole law, Stribeck term included.
+#[test]
+fn stribeck_viscous_friction_curve() {
+    let f = FrictionModel {
+        coulomb: 2.0,
+        viscous: 5.0,
+        stribeck_torque: 1.0,
+        stribeck_velocity: 0.5,
+    };
+    assert_eq!(f.level(0.0), 3.0);
+    assert!((f.level(0.5) - (2.0 + (-1.0f64).exp())).abs() < 1e-15);
+    assert!((f.level(50.0) - 2.0).abs() < 1e-15);
+    let mut prev = f.level(0.0);
+    for k in 1..=100 {
+        let v = 0.02 * k as f64;
+        assert_eq!(f.level(v), f.level(-v));
+        assert!(f.level(v) < prev, "not decreasing at {v}");
+        prev = f.level(v);
+    }
+    assert!(FrictionModel::coulomb(0.5).level(1.0) == 0.5);
+
+    let robot = lwr4();
+    let q0 = v([0.0, 0.7, 0.0, -1.2, 0.0, 0.8, 0.0]);
+    // Gravity held by the motors (joint 1's axis is vertical: gravity and M do not depend on
+    // q_1), plus `tau1` on joint 1. Returns the final (q, qd) and qd 0.5 s before the end.
+    let drive = |tau1: f64| {
+        let mut tau = *dynamics::gravity(&robot.model, &mut Workspace::<N>::new(), &q0);
+        tau[0] += tau1;
+        tau
+    };
+    let run = |tau1: f64, dt: f64, seconds: f64| -> (V, V, V) {
+        let mut params = JointParams::<N>::rigid();
+        params.link_friction[0] = f;
+        for i in 1..N {
+            params.link_friction[i] = FrictionModel::coulomb(1e6);
+        }
+        let mut sim = Simulator::new(robot.model.clone(), params, q0);
+        let tau = drive(tau1);
+        let steps = (seconds / dt).round() as usize;
+        let mut earlier = V::zeros();
+        for k in 0..steps {
+            if k == steps - (0.5 / dt).round() as usize {
+                earlier = sim.state.qd;
+            }
+            sim.step(dt, &tau, &mut collisense_sim::robot::no_load);
+        }
+        (sim.state.q, sim.state.qd, earlier)
+    };
+    // 2.9 N m < F_c + F_s = 3 N m: stiction holds it exactly.
+    let (q, qd, _) = run(2.9, 1e-3, 0.5);
+    assert_eq!(q, q0, "moved below the breakaway torque");
+    assert_eq!(qd, V::zeros());
+    // 4.5 N m: slides; steady where 2 + exp(-(v/0.5)^2) + 5 v = 4.5.
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if f.level(mid) + f.viscous * mid < 4.5 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let v_star = 0.5 * (lo + hi);
+    let h = 1e-4;
+    let (_, qd, qd_earlier) = run(4.5, h, 5.0);
+    // The simulator takes the Stribeck level at the velocity before the step's friction
+    // impulse (friction.rs), which exceeds the sliding velocity by what one friction-free
+    // RK4 step adds, h a_free with a_free = (M^-1 tau)_1 (17 rad/s^2 here: joints 3, 5 and 7
+    // are light, their axes within 0.3-0.7 rad of joint 1's, so that (M^-1)_11 = 3.8 against
+    // 1 / M_11 = 0.63).
+    // The level is then low by |dF_s/dv| h a_free, and the velocity high by that over the
+    // law's slope: a first-order error, 8.8e-4 rad/s at h = 1e-4 s (8.6e-3 at 1e-3, 7.7e-5
+    // at 1e-5 when run).
+    let mut sliding = V::zeros();
+    sliding[0] = v_star;
+    let a_free = dynamics::aba(
+        &robot.model,
+        &mut Workspace::<N>::new(),
+        &q0,
+        &sliding,
+        &drive(4.5),
+    )[0];
+    let stribeck_slope = 2.0 * v_star / 0.25 * (-(v_star / 0.5f64).powi(2)).exp();
+    let law_slope = f.viscous - stribeck_slope;
+    let predicted = stribeck_slope * h * a_free / law_slope;
+    println!(
+        "steady sliding {:.7} rad/s, law {v_star:.7} rad/s (Coulomb + viscous alone: 0.5): \
+         off by {:.3e}, first-order prediction {predicted:.3e} (a_free {a_free:.2} rad/s^2)",
+        qd[0],
+        qd[0] - v_star,
+    );
+    // Steady: the transient from rest (time constant M_11 / 3.3 = 0.48 s) is down to
+    // exp(-10.4) of 0.39 rad/s, 1e-5 rad/s, after 5 s; the last 0.5 s show it.
+    assert!((qd[0] - qd_earlier[0]).abs() < 2e-5, "not steady yet");
+    // The departure from the law is the predicted first-order one, to its own second order
+    // (h a_free / v = 0.4 %) and the neglected coupling of the held joints: 10 %.
+    assert!(
+        ((qd[0] - v_star) - predicted).abs() < 0.1 * predicted,
+        "slides at {} rad/s, the law says {v_star} + {predicted}",
+        qd[0]
+    );
+    // And the Stribeck term shows: without it the joint would slide at 0.5 rad/s.
+    assert!((qd[0] - 0.5).abs() > 0.05);
+    for i in 1..N {
+        assert_eq!(qd[i], 0.0, "held joint {} moved", i + 1);
+    }
+}
+
+// --- Obstacles and contacts --------------------------------------------------------------
+
+/// A wall (static box) pushes back along its face normal with the compliant contact law
+/// `f_n = max(0, K delta + D delta_dot)`: the flange's end cap pressed 2 mm into it, at rest,
+/// moving into it and moving out of it, with `tau_ext = J_c^T f` (eq. (6) of Haddadin et al.
+/// 2017). The wall does not move.
+#[test]
+fn wall_pushes_back_along_its_normal() {
+    let robot = lwr4();
+    let q = v(BENT);
+    let flange = body_of(&robot, "lwr_flange");
+    let mut ws = Workspace::<N>::new();
+    dynamics::forward_kinematics(&robot.model, &mut ws, &q);
+    let pose = ws.body_poses()[flange];
+    // The flange's collision capsule: radius 0.045 m along the body's z, its segment from
+    // 0.078 to 0.138 m; the end cap's centre, and the world axis closest to the capsule's axis.
+    let (radius, cap) = (0.045, pose.act_point(&Vec3::new(0.0, 0.0, 0.138)));
+    let axis = pose.rot * Vec3::z();
+    let n = [
+        Vec3::x(),
+        Vec3::y(),
+        Vec3::z(),
+        -Vec3::x(),
+        -Vec3::y(),
+        -Vec3::z(),
+    ]
+    .into_iter()
+    .max_by(|a, b| a.dot(&axis).total_cmp(&b.dot(&axis)))
+    .expect("six directions");
+    // The cap's extreme point along n is `cap + r n`: a face 2 mm short of it.
+    let (depth, half) = (2e-3, Vec3::new(0.05, 0.05, 0.05) - n.abs() * 0.04);
+    let wall_centre = cap + n * (radius - depth + n.abs().dot(&half));
+    let wall = Obstacle::wall(wall_centre, Mat3::identity(), half);
+    let (k, d) = (wall.stiffness, wall.damping);
+    let mut world = ContactWorld::new(&robot);
+    world.add(wall);
+    // A joint velocity that moves the cap's extreme point along n at 0.1 m/s (least squares).
+    let tip = pose.inv_act_point(&(cap + n * radius));
+    let jac = *dynamics::jacobian(&robot.model, &mut ws, &q, flange, &tip).expect("J");
+    let jl = jac.fixed_rows::<3>(0).into_owned();
+    let qd_in = jl.transpose() * (jl * jl.transpose()).try_inverse().expect("J J^T") * (n * 0.1);
+    for (qd, rate) in [
+        (V::zeros(), 0.0),
+        (qd_in, 0.1),
+        (-qd_in, -0.1),
+        (-qd_in * 20.0, -2.0),
+    ] {
+        let x = SimState {
+            qd,
+            ..SimState::at_rest(q)
+        };
+        let tau = world.evaluate(&robot.model, &mut ws, &x);
+        let contacts = world.contacts.clone();
+        assert_eq!(
+            contacts.len(),
+            1,
+            "one contact, on the flange: {contacts:?}"
+        );
+        let c = contacts[0];
+        assert_eq!((c.obstacle, c.body), (0, flange));
+        // Separating at 2 m/s, faster than K delta / D = 1 m/s: no pull (max(0, ...)).
+        let fn_expected = (k * depth + d * rate).max(0.0);
+        println!(
+            "n {:?}, rate {rate} m/s: depth {:.6e} m, force {:?} N, expected {fn_expected} N along -n",
+            n.as_slice(),
+            c.depth,
+            c.force.as_slice()
+        );
+        // A sphere cap against a box face: parry's depth and normal are exact to rounding.
+        // The contact point (mid-way between the surfaces, on the line through the cap's
+        // centre along n) moves along n at the tip's normal speed, up to parry's iterative
+        // contact point (3e-9 relative on D delta_dot when measured): 1e-6 of K delta + D
+        // |delta_dot|.
+        assert!((c.depth - depth).abs() < 1e-12, "depth {}", c.depth);
+        assert!(
+            (c.force + n * fn_expected).norm() < 1e-6 * (k * depth + d * rate.abs()),
+            "force {:?}",
+            c.force
+        );
+        let j_tau = sum_jt_f(&robot.model, &q, &[c]);
+        assert!(
+            (tau - j_tau).amax() < 1e-12 * (1.0 + tau.amax()),
+            "tau_ext != J^T f"
+        );
+    }
+    world.advance(1e-3);
+    assert_eq!(world.obstacles[0].position, wall_centre, "a wall is static");
+    assert_eq!(world.obstacles[0].velocity, Vec3::zeros());
+}
+
+/// A hand held out on an arm spring (`kind = "hand"`): pressed by the arm at rest, it gives
+/// way until its spring carries the contact force, `k_arm (p_anchor - p) = F_robot`, and the
+/// contact law `|F| = K delta` holds at rest. Here the hand is put overlapping the flange's
+/// end cap by 1.5 cm while PD + gravity holds the arm.
+#[test]
+fn hand_gives_way_until_its_arm_spring_carries_the_push() {
+    let robot = lwr4();
+    let flange = body_of(&robot, "lwr_flange");
+    let q0 = v(BENT);
+    // The hand's centre on the flange axis, 3 cm beyond the flange face: the flange
+    // capsule's cap (0.045 m) and the hand (0.05 m) overlap by 1.5 cm at the start, less
+    // after the arm spring gives.
+    let tip = point_at(
+        &robot.model,
+        &q0,
+        flange,
+        &Vec3::new(0.0, 0.0, 0.078 + 0.06 + 0.03),
+    );
+    let mut r = runner(&format!(
+        "rigid = true\nfrictionless = true\nduration = 1.5\nq0 = {}\n\
+         [controller]\nkind = \"pd_gravity\"\nomega = 30.0\nzeta = 1.0\n\
+         [[obstacles]]\nkind = \"hand\"\nposition = [{}, {}, {}]\nanchor = [3000.0, 120.0]\n",
+        toml_list(&q0),
+        tip.x,
+        tip.y,
+        tip.z
+    ));
+    let samples = r.collect();
+    let last = samples.last().expect("samples");
+    let hand = &r.world().obstacles[0];
+    let (k_contact, pos, vel) = (hand.stiffness, hand.position, hand.velocity);
+    let f: Vec3 = last.truth.contacts.iter().map(|c| c.force).sum();
+    let depth = last
+        .truth
+        .contacts
+        .iter()
+        .map(|c| c.depth)
+        .fold(0.0, f64::max);
+    let spring = (tip - pos) * 3000.0;
+    println!(
+        "hand moved {:?} m at {:.1e} m/s; contact force {:?} N, arm spring {:?} N, depth {depth:.3e} m (|F|/K {:.3e})",
+        (pos - tip).as_slice(),
+        vel.norm(),
+        f.as_slice(),
+        spring.as_slice(),
+        f.norm() / k_contact
+    );
+    assert!(!last.truth.contacts.is_empty(), "still pressed");
+    assert!(
+        last.truth
+            .contacts
+            .iter()
+            .all(|c| c.obstacle == 0 && c.body == flange),
+        "the hand touches the flange only"
+    );
+    // Quasi-static after 1.5 s (hand: 0.6 kg on the 3000 N/m arm spring and the 2e4 N/m
+    // contact, damped by 120 + 30 N s/m, a decay rate of about 125 1/s; the arm's PD settles
+    // at 30 rad/s): the residual imbalance, the hand's m a, is far below 1e-4 of the push
+    // (5e-8 measured), while a wrong arm stiffness or a missing contact force would miss by
+    // the push itself.
+    assert!(vel.norm() < 1e-4, "the hand still moves");
+    assert!(
+        (spring - f).norm() < 1e-4 * f.norm(),
+        "spring {spring:?} vs push {f:?}"
+    );
+    // At rest the contact damping has nothing to act on: |F| = K delta.
+    assert!((depth - f.norm() / k_contact).abs() < 1e-4 * depth);
+    // The hand really gave way: the stiff PD holds the flange, so the hand is pushed out
+    // until its arm spring carries the push (5 cm for 160 N).
+    assert!((pos - tip).norm() > 1e-2);
+}
+
+/// A payload hanging from a link on a rope (`kind = "payload"`, Fig. 17's unknown mass):
+/// at rest the rope pulls the link down with the payload's weight `m g`, and `tau_ext` is the
+/// change of the gravity torque that the same point mass on the body would cause,
+/// `tau_ext = -(g_with(q) - g(q)) = J^T m g` (one algorithm against another: the Jacobian
+/// against the recursive gravity of a model with the mass added).
+#[test]
+fn hanging_payload_pulls_with_its_weight() {
+    let robot = lwr4();
+    let flange = robot.link("lwr_flange").expect("flange").clone();
+    let body = flange.body.expect("movable");
+    let mass = 1.7;
+    let local = [0.0, 0.0, 0.05];
+    let point = flange.placement.act_point(&Vec3::from(local));
+    let q0 = v(BENT);
+    let mut r = runner(&format!(
+        "rigid = true\nfrictionless = true\nduration = 1.2\nq0 = {}\n\
+         [controller]\nkind = \"pd_gravity\"\nomega = 30.0\nzeta = 1.0\n\
+         [trajectory]\nkind = \"quintic\"\nq1 = {}\nt0 = 0.0\nduration = 0.6\n\
+         [[obstacles]]\nkind = \"payload\"\nlink = \"lwr_flange\"\npoint = [{}, {}, {}]\nmass = {mass}\n",
+        toml_list(&q0),
+        toml_list(&(q0 + v([0.3, -0.2, 0.0, 0.2, 0.0, 0.0, 0.0]))),
+        local[0],
+        local[1],
+        local[2]
+    ));
+    let model = r.sim.model.clone();
+    let gravity = *model.gravity();
+    let weight = gravity * mass;
+    let with_mass = model
+        .with_inertia(
+            body,
+            *model.inertia(body) + Inertia::from_com(mass, point, Mat3::zeros()),
+        )
+        .expect("add the point mass");
+    let samples = r.collect();
+    let mut ws = Workspace::<N>::new();
+    for s in [&samples[0], samples.last().expect("samples")] {
+        let q = s.truth.state.q;
+        assert_eq!(s.truth.contacts.len(), 1, "the rope is one attachment");
+        let c = s.truth.contacts[0];
+        assert_eq!((c.body, c.depth), (body, 0.0));
+        assert!((c.point_local - point).norm() < 1e-15);
+        let dg =
+            *dynamics::gravity(&with_mass, &mut ws, &q) - *dynamics::gravity(&model, &mut ws, &q);
+        println!(
+            "t = {:.1} s: rope force {:?} N (m g = {:?}), |tau_ext + dg| = {:.2e} N m",
+            s.measured.t,
+            c.force.as_slice(),
+            weight.as_slice(),
+            (s.truth.tau_ext + dg).amax()
+        );
+        // At t = 0 the rope starts stretched by exactly m g / k: the weight to rounding. At
+        // the end, 0.6 s after the 0.6 s move, the payload's bounce on the rope (2e4 N/m,
+        // 80 N s/m: a rate of 80 / (2 m) = 24 1/s) has decayed to exp(-14) of the ~ 2 N
+        // swing; with the arm's own settling 2e-5 N was measured: 1e-3 N, against the 17 N
+        // weight.
+        let tol = if s.measured.t == 0.0 { 1e-9 } else { 1e-3 };
+        assert!((c.force - weight).norm() < tol, "rope force {:?}", c.force);
+        assert!(
+            (s.truth.tau_ext + dg).amax() < tol * 2.0,
+            "tau_ext {:?} vs -dg {:?}",
+            s.truth.tau_ext,
+            -dg
+        );
+    }
+}
+
+/// Two obstacles touching two different links at once (a hand at the side of link 4, another
+/// at the side of the flange, each held by a stiff arm spring): both contacts appear in the
+/// ground truth at every sample, each on its own link, and `tau_ext = sum_c J_c^T F_c`
+/// (eq. (6) of Haddadin et al. 2017) over both.
+#[test]
+fn two_contacts_on_two_links_sum_in_tau_ext() {
+    let robot = lwr4();
+    let q0 = v(BENT);
+    let (link4, flange) = (body_of(&robot, "lwr_link_4"), body_of(&robot, "lwr_flange"));
+    let mut ws = Workspace::<N>::new();
+    dynamics::forward_kinematics(&robot.model, &mut ws, &q0);
+    let poses = *ws.body_poses();
+    let axis = |b: usize| poses[b].rot * Vec3::z();
+    // Outside the bend at each joint: away from the previous link's axis.
+    let outside = |b: usize, prev: usize| {
+        let (a, p) = (axis(b), axis(prev));
+        let u = p - a * p.dot(&a);
+        u / u.norm()
+    };
+    let depth = 5e-3;
+    // Link 4's capsule (radius 0.06) at mid-length; the flange's (0.045) 6 cm out; hands 0.05.
+    let c4 = poses[link4].act_point(&Vec3::new(0.0, 0.0, 0.1))
+        + outside(link4, body_of(&robot, "lwr_link_3")) * (0.06 + 0.05 - depth);
+    let cf = poses[flange].act_point(&Vec3::new(0.0, 0.0, 0.078 + 0.06))
+        + outside(flange, body_of(&robot, "lwr_link_5")) * (0.045 + 0.05 - depth);
+    let hand = |c: Vec3| {
+        format!(
+            "[[obstacles]]\nkind = \"hand\"\nposition = [{}, {}, {}]\nanchor = [20000.0, 300.0]\n",
+            c.x, c.y, c.z
+        )
+    };
+    let mut r = runner(&format!(
+        "rigid = true\nfrictionless = true\nduration = 0.5\nq0 = {}\n\
+         [controller]\nkind = \"pd_gravity\"\nomega = 30.0\nzeta = 1.0\n{}{}",
+        toml_list(&q0),
+        hand(c4),
+        hand(cf)
+    ));
+    let model = r.sim.model.clone();
+    let samples = r.collect();
+    let mut worst = 0.0f64;
+    for s in &samples {
+        let mut on: Vec<(usize, usize)> = s
+            .truth
+            .contacts
+            .iter()
+            .map(|c| (c.obstacle, c.body))
+            .collect();
+        on.sort();
+        on.dedup();
+        assert_eq!(on, vec![(0, link4), (1, flange)], "at {} s", s.measured.t);
+        let j_tau = sum_jt_f(&model, &s.truth.state.q, &s.truth.contacts);
+        worst = worst.max((s.truth.tau_ext - j_tau).amax() / (1.0 + j_tau.amax()));
+        // Each contact carries a force (40-50 N at the end), so both terms of the sum count.
+        for c in &s.truth.contacts {
+            assert!(c.force.norm() > 1.0, "contact {c:?} carries no force");
+        }
+    }
+    let last = samples.last().expect("samples");
+    println!(
+        "{} samples, both contacts throughout; last forces {:?}; max |tau_ext - sum J^T F| / (1 + |tau|) = {worst:.1e}",
+        samples.len(),
+        last.truth
+            .contacts
+            .iter()
+            .map(|c| c.force.norm())
+            .collect::<Vec<_>>()
+    );
+    // The same sum computed twice (Jacobians from poses there, afresh here): rounding only.
+    assert!(worst < 1e-12, "{worst}");
+}
+
+/// Ground truth consistency over a run with impacts: at every sample, `tau_ext = sum_c
+/// J_c^T F_c` (6) over the contacts the sample reports, and those contacts are exactly the
+/// ones a fresh contact query at the sample's true state finds (the runner's skipping of
+/// queries while no contact can begin never hides one at a sample).
+#[test]
+fn ground_truth_tau_ext_is_the_sum_over_contacts_at_every_sample() {
+    let robot = lwr4();
+    let mut r = runner(&wall_swing(SURVEY_THRESHOLDS, ""));
+    let model = r.sim.model.clone();
+    let mut fresh = ContactWorld::new(&robot);
+    fresh.add(Obstacle::wall(
+        Vec3::new(WALL_X, 0.0, 0.9),
+        Mat3::identity(),
+        Vec3::new(0.02, 0.5, 0.5),
+    ));
+    let mut ws = Workspace::<N>::new();
+    let (mut touching, mut worst, mut peak) = (0usize, 0.0f64, 0.0f64);
+    r.run(
+        |s: &RunSample<N>| {
+            let q = s.truth.state.q;
+            let j_tau = sum_jt_f(&model, &q, &s.truth.contacts);
+            worst = worst.max((s.truth.tau_ext - j_tau).amax() / (1.0 + j_tau.amax()));
+            let tau = fresh.evaluate(&model, &mut ws, &s.truth.state);
+            assert_eq!(
+                fresh.contacts, s.truth.contacts,
+                "at {} s the sample's contacts differ from a fresh query",
+                s.measured.t
+            );
+            assert_eq!(tau, s.truth.tau_ext);
+            if !s.truth.contacts.is_empty() {
+                touching += 1;
+                peak = peak.max(s.truth.contacts.iter().map(|c| c.force.norm()).sum());
+            }
+        },
+        |_, _| {},
+    );
+    println!(
+        "{touching} samples in contact, peak force {peak:.1} N, max |tau_ext - sum J^T F| / (1 + |tau|) = {worst:.1e}"
+    );
+    assert!(touching > 100, "the arm must press the wall for a while");
+    assert!(worst < 1e-12, "{worst}");
+}
+
+// --- Scenario loading errors -------------------------------------------------------------
+
+/// Scenario errors name what is wrong: the offending key or table (`element`) and the bad
+/// value or the expectation (`message`), for an unknown controller kind, a vector of the
+/// wrong length, an unknown effect, unknown link names, a missing required key and an unknown
+/// key.
+#[test]
+fn scenario_errors_name_the_offending_key() {
+    let base = "duration = 0.1\nq0 = [0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0]\n";
+    let ctl = "[controller]\nkind = \"pd_gravity\"\n";
+    let cases: Vec<(String, &str, &str)> = vec![
+        (
+            format!("{base}[controller]\nkind = \"fuzzy\"\n"),
+            "[controller] kind",
+            "\"fuzzy\"",
+        ),
+        (
+            format!("duration = 0.1\nq0 = [0.0, 0.6, 0.0]\n{ctl}"),
+            "q0",
+            "3 entries, the robot has 7 joints",
+        ),
+        (
+            format!("{base}[controller]\nkind = \"pd_gravity\"\nkp = [100.0, 100.0]\n"),
+            "[controller] kp",
+            "2 entries",
+        ),
+        (
+            format!(
+                "{base}{ctl}[trajectory]\nkind = \"quintic\"\nq1 = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\nduration = 1.0\n"
+            ),
+            "[trajectory] q1",
+            "8 entries",
+        ),
+        (
+            format!("{base}{ctl}[effects]\ntorque_noize = true\n"),
+            "[effects]",
+            "unknown effect `torque_noize`",
+        ),
+        (
+            format!("{base}[controller]\nkind = \"cartesian_impedance\"\nlink = \"lwr_link_9\"\n"),
+            "[controller] link",
+            "no link \"lwr_link_9\"",
+        ),
+        (
+            format!("{base}{ctl}[[obstacles]]\nkind = \"payload\"\nlink = \"gripper\"\n"),
+            "[[obstacles]] #1",
+            "no link \"gripper\"",
+        ),
+        (
+            format!(
+                "{base}{ctl}[[loads]]\nlink = \"lwr_link_8\"\nforce = [1.0, 0.0, 0.0]\nstart = 0.0\nend = 1.0\n"
+            ),
+            "[[loads]] #1",
+            "no link \"lwr_link_8\"",
+        ),
+        (
+            format!("{base}{ctl}[tool]\nlink = \"wrist\"\nmass = 1.0\n"),
+            "[tool] link",
+            "no link \"wrist\"",
+        ),
+        (
+            format!("{base}{ctl}[[obstacles]]\nkind = \"wal\"\n"),
+            "[[obstacles]] #1",
+            "\"wal\"",
+        ),
+        (
+            format!("{base}{ctl}[reaction]\nkind = \"retract\"\nmonitor = \"nobody\"\n"),
+            "[reaction] monitor",
+            "\"nobody\"",
+        ),
+        (format!("q0 = [0.0]\n{ctl}"), "", "missing field `duration`"),
+        (
+            format!("{base}[controller]\nkp = [1.0]\n"),
+            "[controller]",
+            "missing field `kind`",
+        ),
+        (
+            format!("{base}[controller]\nkind = \"pd_gravity\"\ngain = 3.0\n"),
+            "[controller]",
+            "unknown field `gain`",
+        ),
+    ];
+    for (body, element, needle) in &cases {
+        let e = load_error(body);
+        println!("{e}");
+        assert_eq!(e.file, FILE, "{e}");
+        assert_eq!(&e.element, element, "{e}");
+        assert!(e.message.contains(needle), "`{needle}` not in: {e}");
+    }
+    // A parse error inside a line is located on it (line 3: after `name` and `robot`).
+    let e = load_error(&format!("duration = \"fast\"\nq0 = [0.0]\n{ctl}"));
+    println!("{e}");
+    assert_eq!(e.line, Some(3), "{e}");
+    assert!(e.message.contains("invalid type"), "{e}");
+}
+
+/// A parse error whose span starts at the beginning of a line (an unknown key, a table
+/// missing a key) is reported on that line: the unknown key `gain` is on line 7 and the
+/// `[controller]` table that lacks `kind` starts on line 5. (Counting `text[..start].lines()`
+/// had put them on lines 6 and 4.)
+#[test]
+fn scenario_error_at_the_start_of_a_line_names_that_line() {
+    let base = "duration = 0.1\nq0 = [0.0]\n";
+    let e = load_error(&format!(
+        "{base}[controller]\nkind = \"pd_gravity\"\ngain = 3.0\n"
+    ));
+    println!("{e}");
+    assert_eq!(e.line, Some(7), "{e}");
+    let e = load_error(&format!("{base}[controller]\nkp = [1.0]\n"));
+    println!("{e}");
+    assert_eq!(e.line, Some(5), "{e}");
+}
+
+// --- Seeded noise ------------------------------------------------------------------------
+
+/// The sensor noise is seeded: the same seed gives bit-identical measured signals (every
+/// Sec. VII-B effect on, closed loop), another seed other noise. With the tau_J noise alone
+/// (it does not feed back: the LWR's joint PD uses theta and q), the measured tau_J is the true
+/// one plus a uniform noise within the profile's +-0.3 N m, with the uniform's standard
+/// deviation 0.3 / sqrt(3), and the true motion does not depend on the seed.
+#[test]
+fn sensor_noise_is_reproducible_from_the_seed() {
+    let body = |seed: u64, effects: &str| {
+        format!(
+            "duration = 0.4\nseed = {seed}\nq0 = [0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0]\n\
+             [controller]\nkind = \"pd_gravity\"\nomega = 20.0\nzeta = 0.9\n\
+             [trajectory]\nkind = \"sinusoid\"\namplitude = [0.2]\nomega = [3.0]\n\
+             [effects]\n{effects}\n"
+        )
+    };
+    let bits = |s: &RunSample<N>| -> Vec<u64> {
+        let m = &s.measured;
+        [m.q, m.qd, m.theta, m.theta_dot, m.tau_j, m.tau_m]
+            .iter()
+            .flat_map(|x| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+            .collect()
+    };
+    let all_a = runner(&body(7, "all = true")).collect();
+    let all_b = runner(&body(7, "all = true")).collect();
+    let all_c = runner(&body(8, "all = true")).collect();
+    assert_eq!(all_a.len(), all_b.len());
+    for (a, b) in all_a.iter().zip(&all_b) {
+        assert_eq!(
+            bits(a),
+            bits(b),
+            "seed 7 twice differs at {} s",
+            a.measured.t
+        );
+    }
+    let differ = all_a
+        .iter()
+        .zip(&all_c)
+        .filter(|(a, c)| a.measured.tau_j != c.measured.tau_j)
+        .count();
+    println!(
+        "seeds 7 and 8, every effect: tau_J differs at {differ} of {} samples",
+        all_a.len()
+    );
+    // Almost every sample: the 12-bit quantum (0.024-0.098 N m) can absorb a noise
+    // difference only on a joint or two at a time, never on all seven.
+    assert!(differ * 10 > all_a.len() * 9);
+
+    let noise_a = runner(&body(1, "torque_noise = true")).collect();
+    let noise_b = runner(&body(2, "torque_noise = true")).collect();
+    let (mut sum2, mut count, mut peak) = (0.0, 0usize, 0.0f64);
+    for (a, b) in noise_a.iter().zip(&noise_b) {
+        assert_eq!(a.truth.state, b.truth.state, "the seed changed the motion");
+        let (ea, eb) = (
+            a.measured.tau_j - a.truth.tau_j,
+            b.measured.tau_j - b.truth.tau_j,
+        );
+        assert_ne!(
+            ea, eb,
+            "seeds 1 and 2 gave the same noise at {} s",
+            a.measured.t
+        );
+        for e in ea.iter().chain(eb.iter()) {
+            sum2 += e * e;
+            count += 1;
+            peak = peak.max(e.abs());
+        }
+    }
+    let std = (sum2 / count as f64).sqrt();
+    println!(
+        "tau_J noise: {count} draws, peak {peak:.4} N m, std {std:.4} N m (uniform: {:.4})",
+        0.3 / 3f64.sqrt()
+    );
+    // Bounded by the profile's amplitude (1e-12: rounding of tau_J + noise - tau_J) ...
+    assert!(peak <= 0.3 + 1e-12);
+    // ... and filling it: with 5600 draws the largest is within 0.3 / 5600 of the bound
+    // (with 1e-3 chance beyond 7x that), and the standard deviation of a uniform on +-0.3 is
+    // 0.1732, estimated to 0.6 % (its relative error is 0.45 / sqrt(count)); 3 % is 5 sigma,
+    // while a Gaussian or a wrong amplitude would be off by 10 % or more.
+    assert!(peak > 0.3 * (1.0 - 7.0 / count as f64), "peak {peak}");
+    assert!((std / (0.3 / 3f64.sqrt()) - 1.0).abs() < 0.03, "std {std}");
+}
