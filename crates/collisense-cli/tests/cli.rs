@@ -42,6 +42,34 @@ fn demo_runs_on_builtin_defaults_and_writes_its_outputs() {
     assert!(rec.events.iter().any(|e| e.kind == "collision"));
 }
 
+/// The README's demo table is what the demo prints: the run is seeded, so any row that
+/// differs means the README went stale after a change to the simulator or the monitors.
+#[test]
+fn readme_shows_the_table_the_demo_prints() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = bin()
+        .args(["demo", "--out"])
+        .arg(dir.path())
+        .output()
+        .expect("run");
+    assert!(out.status.success());
+    let printed = String::from_utf8_lossy(&out.stdout);
+    let readme = std::fs::read_to_string(repo().join("README.md")).expect("README.md");
+    let block = readme
+        .split("```text\n")
+        .nth(1)
+        .and_then(|b| b.split("```").next())
+        .expect("the README shows the demo's table in a text block");
+    let rows: Vec<&str> = block.lines().filter(|l| l.starts_with("| ")).collect();
+    assert!(rows.len() >= 3, "header and at least one monitor row");
+    for row in rows {
+        assert!(
+            printed.lines().any(|l| l == row),
+            "README row {row:?} is not in the demo's output:\n{printed}"
+        );
+    }
+}
+
 const MONITORS: &str = r#"
 [[monitor]]
 name = "momentum"
