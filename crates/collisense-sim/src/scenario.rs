@@ -41,9 +41,11 @@ pub struct ControllerSpec {
     pub link: Option<String>,
     /// Cartesian impedance: translational stiffness [N/m].
     pub stiffness: Option<[f64; 3]>,
-    /// Cartesian impedance: translational damping [N s/m].
+    /// Cartesian impedance: translational damping [N s/m]; default `2 zeta sqrt(K_i
+    /// Lambda_ii(q0))` per axis, with `Lambda = (J M^-1 J^T)^-1` the Cartesian inertia.
     pub damping: Option<[f64; 3]>,
-    /// Cartesian impedance: rotational stiffness and damping.
+    /// Cartesian impedance: rotational stiffness and damping; default stiffness 100 N m/rad
+    /// and damping `2 zeta sqrt(K_r max_i Lambda_ii(q0))` over the rotational axes.
     pub rotational: Option<[f64; 2]>,
     /// Cartesian impedance: null-space joint damping.
     #[serde(default)]
@@ -350,6 +352,7 @@ fn err(file: &str, element: &str, message: String) -> LoadError {
     }
 }
 
+/// A per-joint list from a scenario: `n` entries, or one that stands for every joint.
 fn vector<const N: usize>(
     v: &[f64],
     n: usize,
@@ -543,6 +546,37 @@ fn add_mass<const N: usize>(
     model
         .with_inertia(body, *model.inertia(body) + extra)
         .map_err(|e| err(file, &format!("[{what}]"), e.to_string()))
+}
+
+/// The diagonal of the Cartesian inertia `Lambda = (J M^-1 J^T)^-1` of `point` on `body` at
+/// `q` (linear axes first), with the motor inertia that the motor-side law of flexible joints
+/// also moves. Near a singularity `J M^-1 J^T` gets a small regularisation.
+fn cartesian_inertia<const N: usize>(
+    model: &Model<N>,
+    params: &JointParams<N>,
+    q: &JointVector<N>,
+    body: usize,
+    point: &Vec3,
+) -> [f64; 6] {
+    let n = model.dof();
+    let mut ws = Workspace::<N>::new();
+    let mut m = *dynamics::crba(model, &mut ws, q);
+    if params.is_flexible(n) {
+        for i in 0..n {
+            m[(i, i)] += params.motor_inertia[i];
+        }
+    }
+    let (Some(m_inv), Ok(j)) = (
+        m.try_inverse(),
+        dynamics::jacobian(model, &mut ws, q, body, point),
+    ) else {
+        return [1.0; 6];
+    };
+    let a = *j * m_inv * j.transpose() + nalgebra::Matrix6::<f64>::identity() * 1e-9;
+    match a.try_inverse() {
+        Some(l) => core::array::from_fn(|i| l[(i, i)].max(0.0)),
+        None => [1.0; 6],
+    }
 }
 
 /// Chooses the simulation step from the joint and contact stiffness, with a whole number of
@@ -744,8 +778,15 @@ impl<const N: usize> Runner<N> {
                     (x, v)
                 };
                 let k = c.stiffness.unwrap_or([1500.0; 3]);
-                let d = c.damping.unwrap_or([80.0; 3]);
-                let r = c.rotational.unwrap_or([100.0, 10.0]);
+                let lambda = cartesian_inertia(&true_model, &params, &q0, body, &point);
+                let critical = |k: f64, m: f64| 2.0 * c.zeta * (k * m).sqrt();
+                let d = c
+                    .damping
+                    .unwrap_or_else(|| [0, 1, 2].map(|i| critical(k[i], lambda[i])));
+                let r = c.rotational.unwrap_or_else(|| {
+                    let m = lambda[3].max(lambda[4]).max(lambda[5]);
+                    [100.0, critical(100.0, m)]
+                });
                 Box::new(CartesianImpedance {
                     body,
                     point,

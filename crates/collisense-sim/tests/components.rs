@@ -347,6 +347,52 @@ fn pd_gains_scale_with_the_joint_inertia_once() {
     assert!(worst < 1e-3, "gains off by {worst} relative");
 }
 
+/// The Cartesian impedance's default damping is sized from the Cartesian inertia at `q0`,
+/// `D_i = 2 zeta sqrt(K_i Lambda_ii)`: with only the link given, a 5 cm move in x settles on
+/// the target without ringing. (The former fixed 80 N s/m left the 261 kg of the rigid LWR's
+/// x axis at zeta = 0.06, a 2.6 s period that rang for seconds.)
+#[test]
+fn cartesian_impedance_defaults_are_damped() {
+    let robot = lwr4();
+    let flange = robot.link("lwr_flange").expect("flange").clone();
+    let body = flange.body.expect("flange on a movable body");
+    let point = flange.placement.trans;
+    let q0 = v(BENT);
+    let mut r = runner(&format!(
+        "rigid = true\nfrictionless = true\nduration = 4.0\nq0 = {}\n\
+         [controller]\nkind = \"cartesian_impedance\"\nlink = \"lwr_flange\"\nnull_damping = 5.0\n\
+         [trajectory]\nkind = \"cartesian\"\npoints = [[0.1, 0.6, 0.05, 0.0, 0.0]]\n",
+        toml_list(&q0)
+    ));
+    let model = r.sim.model.clone();
+    let x0 = point_at(&model, &q0, body, &point);
+    let samples = r.collect();
+    let dx: Vec<(f64, f64)> = samples
+        .iter()
+        .map(|s| {
+            (
+                s.measured.t,
+                point_at(&model, &s.truth.state.q, body, &point).x - x0.x,
+            )
+        })
+        .collect();
+    let overshoot = dx.iter().map(|p| p.1 - 0.05).fold(0.0, f64::max);
+    let late = dx
+        .iter()
+        .filter(|p| p.0 >= 3.0)
+        .map(|p| (p.1 - 0.05).abs())
+        .fold(0.0, f64::max);
+    println!("default damping: overshoot {overshoot:.2e} m, |error| after 3 s {late:.2e} m");
+    // Per axis, zeta = 0.8 (the default) would overshoot a step by 1.5 %; the off-diagonal
+    // terms of Lambda and the stiffness-free null space couple the axes, and the move
+    // overshoots by 3.4 mm (6.7 %) and is 0.19 mm off after 3 s (measured; the 80 N s/m
+    // default: 22.7 mm, 45 %, and 10.7 mm). The x axis (sqrt(1500 / 261) = 2.4 rad/s)
+    // decays by exp(-zeta w t) = 1 % by then, 0.5 mm of the move. 10 % and 1 mm separate a
+    // damped default from a ringing one.
+    assert!(overshoot < 5e-3, "overshoot {overshoot} m");
+    assert!(late < 1e-3, "still {late} m off after 3 s");
+}
+
 /// On flexible joints the Cartesian impedance acts on the motor side (Ott, Albu-Schaeffer):
 /// its law on `(theta, theta_dot)` is the rigid law on the gravity-corrected motor position
 /// `q_bar = theta - K_J^-1 g(q_bar)` and `theta_dot`, and it does not read the link side. At
