@@ -198,6 +198,9 @@ pub struct CartesianImpedance<const N: usize> {
     pub target: Box<dyn Fn(f64) -> (Vec3, Vec3) + Send>,
     /// `Some(K_J)` for a flexible-joint robot.
     pub flexible: Option<JointVector<N>>,
+    /// Flexible joints: the joint torque feedback `(s, D_s)` of [`PdGravity`], applied to
+    /// the law's output `u`: `tau_m = s u + (1 - s) tau_J - D_s tau_J_dot`. `(1, 0)`: none.
+    pub torque_feedback: (f64, f64),
 }
 
 impl<const N: usize> Controller<N> for CartesianImpedance<N> {
@@ -244,6 +247,15 @@ impl<const N: usize> Controller<N> for CartesianImpedance<N> {
                 s += j[(r, c)] * f[r] + j[(r + 3, c)] * m[r];
             }
             tau[c] = s;
+        }
+        if let Some(k) = &self.flexible {
+            let (s, ds) = self.torque_feedback;
+            for i in 0..n {
+                // tau_J and its rate from the motor and link measurements (14).
+                let tau_j = k[i] * (x.theta[i] - x.q[i]);
+                let tau_j_dot = k[i] * (x.theta_dot[i] - x.qd[i]);
+                tau[i] = s * tau[i] + (1.0 - s) * tau_j - ds * tau_j_dot;
+            }
         }
         tau
     }

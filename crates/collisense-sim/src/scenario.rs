@@ -50,10 +50,12 @@ pub struct ControllerSpec {
     /// Cartesian impedance: null-space joint damping.
     #[serde(default)]
     pub null_damping: f64,
-    /// Flexible joints, `pd_gravity`: joint torque feedback ratio `s` (>= 1; 1 = none).
+    /// Flexible joints, `pd_gravity` and `cartesian_impedance`: joint torque feedback ratio
+    /// `s` (>= 1; 1 = none).
     #[serde(default = "one")]
     pub torque_feedback: f64,
-    /// Flexible joints, `pd_gravity`: joint torque rate damping `D_s` [s].
+    /// Flexible joints, `pd_gravity` and `cartesian_impedance`: joint torque rate damping
+    /// `D_s` [s].
     #[serde(default)]
     pub torque_damping: f64,
 }
@@ -550,10 +552,12 @@ fn add_mass<const N: usize>(
 
 /// The diagonal of the Cartesian inertia `Lambda = (J M^-1 J^T)^-1` of `point` on `body` at
 /// `q` (linear axes first), with the motor inertia that the motor-side law of flexible joints
-/// also moves. Near a singularity `J M^-1 J^T` gets a small regularisation.
+/// also moves (scaled down by the joint torque feedback's `s`). Near a singularity
+/// `J M^-1 J^T` gets a small regularisation.
 fn cartesian_inertia<const N: usize>(
     model: &Model<N>,
     params: &JointParams<N>,
+    torque_feedback: f64,
     q: &JointVector<N>,
     body: usize,
     point: &Vec3,
@@ -563,7 +567,7 @@ fn cartesian_inertia<const N: usize>(
     let mut m = *dynamics::crba(model, &mut ws, q);
     if params.is_flexible(n) {
         for i in 0..n {
-            m[(i, i)] += params.motor_inertia[i];
+            m[(i, i)] += params.motor_inertia[i] / torque_feedback.max(1.0);
         }
     }
     let (Some(m_inv), Ok(j)) = (
@@ -695,6 +699,20 @@ impl<const N: usize> Runner<N> {
         let ts = 1.0 / scenario.sample_rate;
         // Controller.
         let c = &scenario.controller;
+        if !(c.torque_feedback.is_finite() && c.torque_feedback >= 1.0) {
+            return Err(err(
+                file,
+                "[controller] torque_feedback",
+                "must be >= 1 (1: no joint torque feedback)".into(),
+            ));
+        }
+        if !(c.torque_damping.is_finite() && c.torque_damping >= 0.0) {
+            return Err(err(
+                file,
+                "[controller] torque_damping",
+                "must be >= 0".into(),
+            ));
+        }
         // The inertia each joint's gains are scaled by: the link side's diagonal of M(q0)
         // plus the motor's B, which the rigid model already carries as armature.
         let m0 = *dynamics::crba(&true_model, &mut Workspace::<N>::new(), &q0);
@@ -778,7 +796,8 @@ impl<const N: usize> Runner<N> {
                     (x, v)
                 };
                 let k = c.stiffness.unwrap_or([1500.0; 3]);
-                let lambda = cartesian_inertia(&true_model, &params, &q0, body, &point);
+                let lambda =
+                    cartesian_inertia(&true_model, &params, c.torque_feedback, &q0, body, &point);
                 let critical = |k: f64, m: f64| 2.0 * c.zeta * (k * m).sqrt();
                 let d = c
                     .damping
@@ -797,6 +816,7 @@ impl<const N: usize> Runner<N> {
                     null_damping: c.null_damping,
                     target: Box::new(target),
                     flexible,
+                    torque_feedback: (c.torque_feedback, c.torque_damping),
                 })
             }
             other => {

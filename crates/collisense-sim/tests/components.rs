@@ -417,6 +417,7 @@ fn cartesian_impedance_on_flexible_joints_acts_on_the_motor_side() {
         null_damping: 2.0,
         target: Box::new(|_| (Vec3::new(0.3, 0.1, 0.5), Vec3::zeros())),
         flexible,
+        torque_feedback: (1.0, 0.0),
     };
     let mut ws = Workspace::<N>::new();
     let q = v(BENT);
@@ -453,6 +454,24 @@ fn cartesian_impedance_on_flexible_joints_acts_on_the_motor_side() {
     println!("flexible law vs rigid law at q_bar = q: {diff:.1e} relative");
     // Four fixed-point steps leave (|dg/dq| / K_J)^4 ~ 1e-8 of K_J^-1 g ~ 1e-3 rad in q_bar.
     assert!(diff < 1e-8, "the laws differ by {diff} relative");
+    // With the LWR's joint torque feedback (s, D_s) the output u becomes
+    // s u + (1 - s) tau_J - D_s tau_J_dot, tau_J and its rate from the measured sides (14).
+    let link_side = SimState {
+        q: q - V::from_element(1e-3),
+        qd: theta_dot * 0.5,
+        theta,
+        theta_dot,
+    };
+    let u = law(Some(k)).torque(&model, &mut ws, 0.0, &link_side, &desired);
+    let mut with_feedback = law(Some(k));
+    with_feedback.torque_feedback = (4.0, 0.05);
+    let fed = with_feedback.torque(&model, &mut ws, 0.0, &link_side, &desired);
+    let tau_j = (theta - link_side.q).component_mul(&k);
+    let tau_j_dot = (theta_dot - link_side.qd).component_mul(&k);
+    let expected = u * 4.0 - tau_j * 3.0 - tau_j_dot * 0.05;
+    let diff = (fed - expected).amax() / expected.amax();
+    println!("torque feedback: {diff:.1e} relative");
+    assert!(diff < 1e-12, "torque feedback off by {diff} relative");
 
     // Closed loop on the flexible arm: 4 cm in x, 2 cm in z over 0.5 s, held to 6 s.
     let mut r = runner(&format!(
