@@ -335,8 +335,13 @@ impl<const N: usize> SensorChain<N> {
             if e.torque_quantization && s.joint_torque_bits > 0 {
                 let range = self.torque_range[i];
                 if range > 0.0 {
-                    let quantum = 2.0 * range / (1u64 << s.joint_torque_bits) as f64;
-                    tau[i] = ((tau[i].clamp(-range, range)) / quantum).round() * quantum;
+                    // 2^b codes over +-R: -2^(b-1) ..= 2^(b-1) - 1 steps (reads -R .. R - step).
+                    let codes = (1u64 << s.joint_torque_bits) as f64;
+                    let quantum = 2.0 * range / codes;
+                    let code = (tau[i] / quantum)
+                        .round()
+                        .clamp(-0.5 * codes, 0.5 * codes - 1.0);
+                    tau[i] = code * quantum;
                 }
             }
         }

@@ -698,8 +698,6 @@ fn torque_quantization_has_12_bit_steps_over_the_sensor_range() {
 /// step 2 R / 4096 it reads at most 4096 distinct levels, -R to R - step, and saturates at
 /// R - step above the range.
 #[test]
-#[ignore = "bug: the 12-bit tau_J quantiser has 4097 levels: it clamps to [-R, R] and rounds, \
-            so tau_J >= R - step/2 reads +R = +2048 steps, a 13th bit (sensors.rs:338-339)"]
 fn torque_quantization_has_at_most_4096_levels() {
     let l = lwr();
     let step = V::from_fn(|i, _| 2.0 * l.range[i] / 4096.0);
