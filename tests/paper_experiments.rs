@@ -75,17 +75,17 @@ fn fig07_observer_errors_under_nonidealities() {
 ///
 /// Not reproduced: in this model the constant errors (the 50 % end-effector mass, 0.75 N m,
 /// and the 0.5 N m link friction) come first, and the 300 Hz tau_J filter, whose 0.53 ms lag
-/// on joint torques changing by about 100 N m/s costs only 0.07 N m, ranks 7th, behind the
-/// harmonic-drive ripple and the hysteresis (the tau_J delay is 3rd, the qd filter 5th).
-/// A first-order filter errs like a delay of its time constant on signals below its corner,
-/// so the filter follows the delay at 0.38 of its size (T_f / T_d = 0.53); to pass the ripple
-/// the delay would have to cost 0.43 N m, 2.2x what the survey's motion gives here (a row of
-/// the report). Among the filters and delays alone (the effects whose size scales with the
-/// motion), the survey's three come first: tau_J delay, qd filter, tau_J filter. With the
-/// first 0.5 s in the window, where the sinusoids' velocity step from rest makes the joint
-/// torques change fastest, the three rise to ranks 2, 3 and 5 (0.76, 0.51, 0.29 N m); the
-/// tau_J filter still stays behind the 0.5 N m link friction (a column of the report). Run
-/// with `--ignored` to see the table.
+/// on joint torques changing by about 200 N m/s costs only 0.10 N m, ranks 6th, behind the
+/// harmonic-drive ripple (the tau_J delay is 3rd, the qd filter 5th). A first-order filter
+/// errs like a delay of its time constant on signals below its corner, and here the filter
+/// costs 0.53 of the delay, T_f / T_d = 0.53; to pass the ripple the delay would have to
+/// cost 0.31 N m, 1.6x what the survey's motion gives here (a row of the report). Among the
+/// filters and delays alone (the effects whose size scales with the motion), the survey's
+/// three come first: tau_J delay, qd filter, tau_J filter. With the first 0.5 s in the
+/// window, where the sinusoids' velocity step from rest makes the joint torques change
+/// fastest, the three rise to ranks 2, 3 and 5 (0.76, 0.51, 0.40 N m); the tau_J filter
+/// still stays behind the 0.5 N m link friction (a column of the report). Run with
+/// `--ignored` to see the table.
 #[test]
 #[ignore = "the survey's Fig. 8 ranking is not reproduced by this model (see the doc comment)"]
 fn fig08_each_effect_alone_on_mu2() {
@@ -182,16 +182,16 @@ fn fig15_16_detection_isolation_and_stop() {
 ///
 /// Not reproduced with every effect on: the 0.5 N m link-side Coulomb friction (unknown to
 /// the monitor, sliding or stuck), the harmonic-drive ripple and the 0.2 N m tau_J
-/// hysteresis act as external torques, and give 4.9 % on f_z and 3.1 N on f_x/f_y even after
-/// the low pass (without the link friction: 2.1 % and 1.4 N; with no effect at all 0.9 % and
+/// hysteresis act as external torques, and give 4.7 % on f_z and 3.0 N on f_x/f_y even after
+/// the low pass (without the link friction: 2.2 % and 1.4 N; with no effect at all 0.9 % and
 /// 1.6 N, the payload's own inertial force along this path). The link friction alone, 0.5 N m
 /// against the motion of each sliding joint put through the same virtual wrist sensor, sets
 /// a floor of 0.65 N on f_z (2.8 %) and 2.9 N on f_x/f_y (a row of the report): the
 /// targets cannot be met with it on. More generally, a joint torque error reaches f_x or f_y
 /// with a gain of 8.3-11.3 N per N m here (`sum_j |P_kj|` of the pseudo-inverse), so 0.5 N
 /// allows only 0.044-0.060 N m per joint, against the 0.1 N m of the hysteresis and the 0.2 N
-/// m ripple of the same list (without the link friction: 2.1 % and 1.4 N, also on a path
-/// twice as slow, 2.4 % and 1.5 N). With ideal signals on a slower
+/// m ripple of the same list (without the link friction: 2.2 % and 1.4 N, also on a path
+/// twice as slow, 2.5 % and 1.5 N). With ideal signals on a slower
 /// motion the same identification is within 0.11 % and 0.04 N
 /// (monitors_paper::payload_of_2_4_kg_is_identified_during_motion).
 #[test]

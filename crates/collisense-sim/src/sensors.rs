@@ -173,14 +173,52 @@ pub struct SensorChain<const N: usize> {
     noise: Noise,
     theta_delay: Delay<N>,
     tau_delay: Delay<N>,
-    theta_filt: Option<JointVector<N>>,
-    tau_filt: Option<JointVector<N>>,
+    /// The front-end filter states and their last inputs `(y, u)`.
+    theta_filt: Option<(JointVector<N>, JointVector<N>)>,
+    tau_filt: Option<(JointVector<N>, JointVector<N>)>,
     hysteresis: Option<JointVector<N>>,
     q_prev: Option<(f64, JointVector<N>, JointVector<N>)>,
     qd_filt: JointVector<N>,
     theta_prev: Option<(f64, JointVector<N>)>,
-    /// The front-end filter factors `exp(-2 pi f h)` (theta, tau_J) for the step `h`.
-    front_factors: Option<(f64, f64, f64)>,
+    /// The front-end filters' coefficients (theta, tau_J) for the step `h`.
+    front_factors: Option<(f64, FirstOrderHold, FirstOrderHold)>,
+}
+
+/// A first-order low pass `T y' = u - y` advanced over a step `h` exactly for an input that
+/// is linear across the step (first-order hold): `y_k = a y_(k-1) + (1 - a) u_k + c (u_k -
+/// u_(k-1))` with `a = exp(-h / T)` and `c = a - (T / h)(1 - a)`. It lags a ramp by exactly
+/// `T`, where taking the input as held at its end value (`c = 0`) lags it by
+/// `h / (exp(h / T) - 1)`, 28 % short of `T` for a 300 Hz filter at a 1/3 ms step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct FirstOrderHold {
+    a: f64,
+    c: f64,
+}
+
+impl FirstOrderHold {
+    /// No filter: `y = u`.
+    const THROUGH: FirstOrderHold = FirstOrderHold { a: 0.0, c: 0.0 };
+
+    fn new(time_constant: f64, h: f64) -> Self {
+        let a = (-h / time_constant).exp();
+        // (T / h)(1 - a) = -expm1(-x) / x, x = h / T, computed without cancellation.
+        let x = h / time_constant;
+        FirstOrderHold {
+            a,
+            c: a + (-x).exp_m1() / x,
+        }
+    }
+
+    /// One step to the input `u`; the state `(y, u_prev)` starts at rest on the first input.
+    fn step<const N: usize>(
+        &self,
+        state: &mut Option<(JointVector<N>, JointVector<N>)>,
+        u: &JointVector<N>,
+    ) {
+        let (y, u_prev) = state.get_or_insert((*u, *u));
+        *y = *y * self.a + u * (1.0 - self.a) + (u - *u_prev) * self.c;
+        *u_prev = *u;
+    }
 }
 
 impl<const N: usize> SensorChain<N> {
@@ -269,28 +307,24 @@ impl<const N: usize> SensorChain<N> {
         let (theta, tau) = self.front_end_inputs(x, tau_j);
         let e = self.effects;
         let s = self.spec;
-        let factor = |on: bool, hz: f64| {
+        let filter = |on: bool, hz: f64| {
             if on && hz > 0.0 {
-                (-core::f64::consts::TAU * hz * h).exp()
+                FirstOrderHold::new(1.0 / (core::f64::consts::TAU * hz), h)
             } else {
-                0.0
+                FirstOrderHold::THROUGH
             }
         };
-        let (a_theta, a_tau) = match self.front_factors {
+        let (f_theta, f_tau) = match self.front_factors {
             Some((at, a, b)) if at == h => (a, b),
             _ => {
-                let a = factor(e.position_filter, s.position_filter_hz);
-                let b = factor(e.torque_filter, s.joint_torque_filter_hz);
+                let a = filter(e.position_filter, s.position_filter_hz);
+                let b = filter(e.torque_filter, s.joint_torque_filter_hz);
                 self.front_factors = Some((h, a, b));
                 (a, b)
             }
         };
-        let step = |state: &mut Option<JointVector<N>>, input: &JointVector<N>, a: f64| {
-            let y = state.get_or_insert(*input);
-            *y = *y * a + input * (1.0 - a);
-        };
-        step(&mut self.theta_filt, &theta, a_theta);
-        step(&mut self.tau_filt, &tau, a_tau);
+        f_theta.step(&mut self.theta_filt, &theta);
+        f_tau.step(&mut self.tau_filt, &tau);
     }
 
     /// One sample at time `t`: the true state, the true joint torque and the commanded motor
@@ -311,11 +345,11 @@ impl<const N: usize> SensorChain<N> {
         // end is evaluated on the sample itself.
         let (theta_now, tau_now) = self.front_end_inputs(x, tau_j);
         let theta_front = match self.theta_filt {
-            Some(f) if e.position_filter && s.position_filter_hz > 0.0 => f,
+            Some((f, _)) if e.position_filter && s.position_filter_hz > 0.0 => f,
             _ => theta_now,
         };
         let tau_front = match self.tau_filt {
-            Some(f) if e.torque_filter && s.joint_torque_filter_hz > 0.0 => f,
+            Some((f, _)) if e.torque_filter && s.joint_torque_filter_hz > 0.0 => f,
             _ => tau_now,
         };
         let theta = if e.position_delay {

@@ -379,10 +379,12 @@ fn encoder_rounds_the_motor_angle_to_400_increments_per_motor_revolution() {
 
 /// The step response and the 300 Hz sine response of the first-order filter switched on by
 /// `effect` (Sec. VII-B 1 and 2), fed through `feed(u)` and read by `read`: joint i sees
-/// `(i + 1) u`. Checks `y(t) = 1 - exp(-t / tau)` at every step for a unit step (so
-/// `1 - 1/e` at `tau = 1 / (2 pi 300 Hz)`), at any step length, and the gain `1/sqrt(2)`
-/// and phase `-pi/4` at 300 Hz within the discretisation's error; at the runner's step the
-/// ramp lag is the recursion's, within half a step of tau.
+/// `(i + 1) u`. The filter is the continuous one, exact for an input linear across each step
+/// (first-order hold). Checks the response to a unit step taken over one step, `y(t) = 1 -
+/// (tau / h)(exp(h / tau) - 1) exp(-t / tau)` (which tends to `1 - exp(-t / tau)`, `1 - 1/e`
+/// at `tau = 1 / (2 pi 300 Hz)`, as `h -> 0`), at any step length; a ramp lag of exactly
+/// tau at the runner's step; and the gain `1/sqrt(2)` and phase `-pi/4` at 300 Hz within the
+/// interpolation's error.
 fn check_first_order_300hz(
     effect: &str,
     feed: impl Fn(V) -> (SimState<N>, V),
@@ -393,9 +395,9 @@ fn check_first_order_300hz(
     let tau_m = v(TAU_M);
     let (x0, t0) = feed(V::zeros());
     let (x1, t1) = feed(scale);
-    // Step: the state starts at 0, the input steps to 1 at t = 0+ and is held; the
-    // recursion y_k = a y_{k-1} + (1 - a) u with a = exp(-h / tau) is then exact at every
-    // step for any h: tau / 100 (so y(tau) lands on a step) and 0.1 ms.
+    // Step: the state starts at 0, the input is 0 at t = 0 and 1 from t = h on, linear in
+    // between; the first-order-hold recursion is then exact at every step for any h: tau /
+    // 100 (so y(tau) lands on a step) and 0.1 ms.
     for (h, steps) in [(tau / 100.0, 300), (1e-4, 30)] {
         let mut c = chain(only(effect), 1e-3);
         for _ in 0..3 {
@@ -406,7 +408,7 @@ fn check_first_order_300hz(
         for k in 1..=steps {
             c.advance(h, &x1, &t1);
             let y = read(&c.measure(k as f64 * h, &x1, &t1, &tau_m)).component_div(&scale);
-            let expected = 1.0 - (-(k as f64) * h / tau).exp();
+            let expected = 1.0 - (tau / h) * (h / tau).exp_m1() * (-(k as f64) * h / tau).exp();
             worst = worst.max((y.add_scalar(-expected)).amax());
             if (k as f64 * h - tau).abs() < 1e-3 * h {
                 at_tau = Some(y);
@@ -417,7 +419,7 @@ fn check_first_order_300hz(
         );
         if let Some(y) = at_tau {
             println!(
-                "{effect}: y(tau) = {:.15} (1 - 1/e = {:.15})",
+                "{effect}: y(tau) = {:.15} (1 - 1/e = {:.15}, h / (2 e tau) below it)",
                 y[0],
                 1.0 - 1.0 / E
             );
@@ -430,11 +432,11 @@ fn check_first_order_300hz(
     }
 
     // Ramp at the runner's LWR step (1 kHz / 3 sub-steps): the continuous filter lags a
-    // ramp by tau; the recursion, which takes the input at the step's end, lags it by
-    // h / (exp(h / tau) - 1) = tau (1 - x/2 + x^2/12 - ...), x = h / tau: within half a step
-    // below tau (0.38 ms for tau = 0.53 ms at h = 0.33 ms), converging to tau as h -> 0.
+    // ramp by tau, and so does the first-order hold, exact for a ramp. (Taking the input as
+    // held at the step's end lags it by h / (exp(h / tau) - 1), 0.38 ms for tau = 0.53 ms
+    // at h = 0.33 ms: 28 % short.)
     let h = 1e-3 / 3.0;
-    let lag_expected = h / (h / tau).exp_m1();
+    let lag_expected = tau;
     let mut c = chain(only(effect), 1e-3);
     let mut lag = 0.0;
     for k in 0..200 {
@@ -450,11 +452,7 @@ fn check_first_order_300hz(
             assert!(spread < 1e-15, "{effect}: ramp lag off by {spread} s");
         }
     }
-    println!(
-        "{effect}: ramp lag at h = {h:.3e} s: {lag:.6e} s (tau = {tau:.6e} s, tau - h/2 = {:.6e} s)",
-        tau - h / 2.0
-    );
-    assert!(lag_expected <= tau && lag_expected >= tau - h / 2.0);
+    println!("{effect}: ramp lag at h = {h:.3e} s: {lag:.6e} s (tau = {tau:.6e} s)");
 
     // 300 Hz sine: 3000 steps a period, 6 periods to settle (20 ms = 38 tau: the transient is
     // e^-38 = 3e-17), amplitude and phase fitted over the next 4.
@@ -480,23 +478,24 @@ fn check_first_order_300hz(
         let (gain, phase) = fit_sine(yi, |k| w * (k + 6 * per + 1) as f64 * h);
         if i == 0 {
             println!(
-                "{effect}: at 300 Hz gain {gain:.10} (1/sqrt 2 = {FRAC_1_SQRT_2:.10}), phase \
-                 {:.5} deg (-45), w h = {x:.2e}",
-                phase.to_degrees()
+                "{effect}: at 300 Hz gain {gain:.12} (1/sqrt 2 = {FRAC_1_SQRT_2:.12}), phase \
+                 {:.3e} rad from -pi/4, w h = {x:.2e}",
+                phase + FRAC_PI_4
             );
         }
-        // The discrete filter's gain is (1 - a) / |1 - a e^{-j w h}| = (1 + (w h)^2 / 24 +
-        // O((w h)^4)) / sqrt(2) at the corner: measured 1.29e-7 above 1/sqrt 2; the bound is
-        // twice the leading term, (w h)^2 / 12 / sqrt 2 = 2.6e-7. A corner off by 1 % would
-        // move the gain by 5e-3.
+        // The filter is exact for the linearly interpolated input, whose 300 Hz component is
+        // the sine's times sinc^2(w h / 2) = 1 - (w h)^2 / 12 + ..., with no phase: so the
+        // gain is sinc^2(w h / 2) / sqrt 2 (0.7071065227, 3.7e-7 below 1/sqrt 2) and the phase
+        // -pi/4. The interpolation's images, sampled back onto 300 Hz, are below 1e-10; the
+        // bounds are 1e-9 and 1e-8 rad, where a corner off by 1 % would move the gain by 5e-3.
+        let sinc = (0.5 * x).sin() / (0.5 * x);
+        let expected = FRAC_1_SQRT_2 * sinc * sinc;
         assert!(
-            (gain - FRAC_1_SQRT_2).abs() <= FRAC_1_SQRT_2 * x * x / 12.0,
-            "{effect} joint {i}: gain {gain} at 300 Hz"
+            (gain - expected).abs() <= 1e-9,
+            "{effect} joint {i}: gain {gain} at 300 Hz, expected {expected}"
         );
-        // Taking the input at the step's end leads by half a step, w h / 2 = 1.05e-3 rad
-        // (measured); bounded by w h.
         assert!(
-            (phase + FRAC_PI_4).abs() <= x,
+            (phase + FRAC_PI_4).abs() <= 1e-8,
             "{effect} joint {i}: phase {phase} at 300 Hz"
         );
     }
