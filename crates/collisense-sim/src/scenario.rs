@@ -1247,9 +1247,14 @@ impl<const N: usize> Runner<N> {
             // Controller on the measured state; outside the effects window the ideal chain
             // (and the true model, and the nominal link friction) are used.
             let inside = in_window(self.window, t);
+            // The nonideal chain samples every time (its delays and filters run on); the ideal
+            // one, stateless, only when it is used.
             let nonideal = self.sensors.measure(t, &x, &tau_j, &tau_m);
-            let ideal = self.ideal_sensors.measure(t, &x, &tau_j, &tau_m);
-            let mut measured = if inside { nonideal } else { ideal };
+            let mut measured = if inside {
+                nonideal
+            } else {
+                self.ideal_sensors.measure(t, &x, &tau_j, &tau_m)
+            };
             self.sim.params.link_friction = if inside {
                 self.link_friction.1
             } else {
