@@ -139,6 +139,9 @@ pub struct Sensors {
     pub motor_torque_noise: f64,
 }
 
+/// The longest measurement delay a profile may give [s].
+pub const MAX_SENSOR_DELAY: f64 = 1.0;
+
 impl Sensors {
     fn validate(&self, file: &str) -> Result<(), LoadError> {
         for (k, v) in [
@@ -158,6 +161,20 @@ impl Sensors {
                     None,
                     "[sensors]",
                     format!("`{k}` must be finite and >= 0, got {v}"),
+                ));
+            }
+        }
+        // The simulator holds a delay as a line of samples; beyond a second it is no sensor.
+        for (k, v) in [
+            ("position_delay", self.position_delay),
+            ("joint_torque_delay", self.joint_torque_delay),
+        ] {
+            if v > MAX_SENSOR_DELAY {
+                return Err(LoadError::new(
+                    file,
+                    None,
+                    "[sensors]",
+                    format!("`{k}` must be at most {MAX_SENSOR_DELAY} s, got {v}"),
                 ));
             }
         }

@@ -265,6 +265,13 @@ fn profile_values_are_validated() {
     );
     let e = profile("[joints.j1.motor_friction]\ncoulomb = -0.1\n").expect_err("negative friction");
     assert!(e.to_string().contains("motor_friction"), "{e}");
+    // A delay is held as a line of samples: an hour of it would be an allocation, not a sensor.
+    let e = profile("[sensors]\njoint_torque_delay = 3600.0\n").expect_err("an hour of delay");
+    assert!(
+        e.to_string().contains("[sensors]") && e.to_string().contains("joint_torque_delay"),
+        "{e}"
+    );
+    assert!(profile("[sensors]\nposition_delay = 1.0\n").is_ok());
 }
 
 #[test]

@@ -132,6 +132,10 @@ pub struct EffectsSpec {
 pub const LINK_COULOMB_FRICTION: f64 = 0.5;
 
 /// `[effects]` window: the effects act only for `start < t < end` (Fig. 7).
+/// The highest sensor and control rate a scenario may ask for [Hz] (8x the fastest joint
+/// torque loops in use; the sensor delays are held as lines of samples at this rate).
+pub const MAX_SAMPLE_RATE: f64 = 64_000.0;
+
 fn in_window(window: Option<(f64, f64)>, t: f64) -> bool {
     window.is_none_or(|(a, b)| t > a && t < b)
 }
@@ -690,8 +694,15 @@ impl<const N: usize> Runner<N> {
         let q0 = vector::<N>(&scenario.q0, n, file, "q0")?;
         let mut sim = Simulator::new(true_model.clone(), params.clone(), q0);
         sim.settle_at(q0);
-        if !(scenario.sample_rate.is_finite() && scenario.sample_rate > 0.0) {
-            return Err(err(file, "sample_rate", "must be > 0".into()));
+        if !(scenario.sample_rate.is_finite()
+            && scenario.sample_rate > 0.0
+            && scenario.sample_rate <= MAX_SAMPLE_RATE)
+        {
+            return Err(err(
+                file,
+                "sample_rate",
+                format!("must be > 0 and at most {MAX_SAMPLE_RATE} Hz"),
+            ));
         }
         if !(scenario.duration.is_finite() && scenario.duration > 0.0) {
             return Err(err(file, "duration", "must be > 0".into()));

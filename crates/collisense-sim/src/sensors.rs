@@ -142,14 +142,18 @@ struct Delay<const N: usize> {
 impl<const N: usize> Delay<N> {
     fn new(samples: usize) -> Self {
         Delay {
-            buffer: vec![JointVector::zeros(); samples.max(1)],
+            buffer: vec![JointVector::zeros(); samples],
             head: 0,
             filled: false,
         }
     }
 
-    /// Pushes `x` and returns the value `samples` ago (the oldest; `x` itself until filled).
+    /// Pushes `x` and returns the value `samples` ago (the oldest; `x` itself until filled,
+    /// and always for a delay of no samples).
     fn push(&mut self, x: JointVector<N>) -> JointVector<N> {
+        if self.buffer.is_empty() {
+            return x;
+        }
         if !self.filled {
             self.buffer.iter_mut().for_each(|b| *b = x);
             self.filled = true;
@@ -236,8 +240,12 @@ impl<const N: usize> SensorChain<N> {
         dt: f64,
         seed: u64,
     ) -> Self {
-        let theta_delay = ((spec.position_delay / dt).round() as usize).max(1);
-        let tau_delay = ((spec.joint_torque_delay / dt).round() as usize).max(1);
+        // Whole samples: a delay is a number of bus cycles (1 ms at 1.5 kHz reads 2 samples).
+        let samples = |d: f64| (d / dt).round().max(0.0) as usize;
+        let (theta_delay, tau_delay) = (
+            samples(spec.position_delay),
+            samples(spec.joint_torque_delay),
+        );
         SensorChain {
             n,
             effects,

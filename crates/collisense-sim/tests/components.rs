@@ -1262,6 +1262,16 @@ fn scenario_errors_name_the_offending_key() {
             "8 entries",
         ),
         (
+            format!("sample_rate = 1e9\n{base}{ctl}"),
+            "sample_rate",
+            "at most 64000 Hz",
+        ),
+        (
+            format!("{base}[controller]\nkind = \"pd_gravity\"\ntorque_feedback = 0.5\n"),
+            "[controller] torque_feedback",
+            "must be >= 1",
+        ),
+        (
             format!("{base}{ctl}[effects]\ntorque_noize = true\n"),
             "[effects]",
             "unknown effect `torque_noize`",

@@ -1148,6 +1148,35 @@ fn delays_shift_theta_and_tau_j_by_exactly_1_ms() {
     }
 }
 
+/// A profile delay of zero with the delay effects on shifts nothing (it used to read one
+/// sample late), and a delay of half a sample rounds to the nearest whole sample.
+#[test]
+fn delays_round_to_whole_samples_including_none() {
+    let l = lwr();
+    for (delay, d) in [(0.0, 0usize), (0.4e-3, 0), (0.6e-3, 1), (2.2e-3, 2)] {
+        let mut spec = l.spec;
+        spec.position_delay = delay;
+        spec.joint_torque_delay = delay;
+        let mut effects = only("position_delay");
+        effects.torque_delay = true;
+        let mut c = SensorChain::new(N, effects, spec, l.stiffness, l.gear, l.range, 1e-3, 7);
+        let recs = drive(&mut c, 1e-3, 2, 50, moving);
+        for (k, r) in recs.iter().enumerate() {
+            let before = &recs[k.saturating_sub(d)];
+            assert_eq!(
+                r.m.theta, before.x.theta,
+                "theta, delay {delay} s at {} s",
+                r.t
+            );
+            assert_eq!(
+                r.m.tau_j, before.tau_j,
+                "tau_J, delay {delay} s at {} s",
+                r.t
+            );
+        }
+    }
+}
+
 // --- The profile through the runner ------------------------------------------------------
 
 /// The runner builds its chain from the profile (Sec. VII-B 1, 2 and 8 in a closed loop):
