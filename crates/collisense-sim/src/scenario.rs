@@ -42,10 +42,12 @@ pub struct ControllerSpec {
     /// Cartesian impedance: translational stiffness [N/m].
     pub stiffness: Option<[f64; 3]>,
     /// Cartesian impedance: translational damping [N s/m]; default `2 zeta sqrt(K_i
-    /// Lambda_ii(q0))` per axis, with `Lambda = (J M^-1 J^T)^-1` the Cartesian inertia.
+    /// Lambda_ii(q0))` per axis on the Cartesian inertia `Lambda = (J M^-1 J^T)^-1`, capped
+    /// at singular poses where the sampled loop would go unstable.
     pub damping: Option<[f64; 3]>,
     /// Cartesian impedance: rotational stiffness and damping; default stiffness 100 N m/rad
-    /// and damping `2 zeta sqrt(K_r max_i Lambda_ii(q0))` over the rotational axes.
+    /// and damping `2 zeta sqrt(K_r max_i Lambda_ii)` over the rotational axes, capped as
+    /// `damping` for the lightest of them.
     pub rotational: Option<[f64; 2]>,
     /// Cartesian impedance: null-space joint damping.
     #[serde(default)]
@@ -554,37 +556,54 @@ fn add_mass<const N: usize>(
         .map_err(|e| err(file, &format!("[{what}]"), e.to_string()))
 }
 
-/// The diagonal of the Cartesian inertia `Lambda = (J M^-1 J^T)^-1` of `point` on `body` at
-/// `q` (linear axes first), with the motor inertia that the motor-side law of flexible joints
-/// also moves (scaled down by the joint torque feedback's `s`). Near a singularity
-/// `J M^-1 J^T` gets a small regularisation.
-fn cartesian_inertia<const N: usize>(
+/// Default Cartesian damping per world axis (linear axes first) for the stiffness `k` of
+/// `point` on `body` at `q`: critical-like `2 zeta sqrt(k_i Lambda_ii)` on the Cartesian
+/// inertia `Lambda = (J M^-1 J^T)^-1`, with the motor inertia that the motor-side law of
+/// flexible joints also moves (scaled down by the joint torque feedback's `s`). At a singular
+/// pose, or with fewer than six joints, `Lambda_ii` grows without bound, so each axis is
+/// capped where the sampled loop would damp faster than it samples: `D_i / m_i <= 1 / (6
+/// ts)` with `m_i = 1 / (J M^-1 J^T)_ii` the mass a force along that axis alone moves (the
+/// six axes together then stay below one sample's rate). Returns `(critical, cap)` per
+/// axis; an axis the joints cannot move gets `(0, 0)`.
+#[allow(clippy::too_many_arguments)]
+fn default_cartesian_damping<const N: usize>(
     model: &Model<N>,
     params: &JointParams<N>,
     torque_feedback: f64,
     q: &JointVector<N>,
     body: usize,
     point: &Vec3,
-) -> [f64; 6] {
+    k: &[f64; 6],
+    zeta: f64,
+    ts: f64,
+) -> [(f64, f64); 6] {
     let n = model.dof();
     let mut ws = Workspace::<N>::new();
     let mut m = *dynamics::crba(model, &mut ws, q);
-    if params.is_flexible(n) {
-        for i in 0..n {
+    for i in 0..N {
+        if i >= n {
+            // The capacity's unused joints: a unit inertia keeps M invertible; J is zero there.
+            m[(i, i)] = 1.0;
+        } else if params.is_flexible(n) {
             m[(i, i)] += params.motor_inertia[i] / torque_feedback.max(1.0);
         }
     }
     let (Some(m_inv), Ok(j)) = (
-        m.try_inverse(),
+        m.cholesky().map(|c| c.inverse()),
         dynamics::jacobian(model, &mut ws, q, body, point),
     ) else {
-        return [1.0; 6];
+        return [(0.0, 0.0); 6];
     };
-    let a = *j * m_inv * j.transpose() + nalgebra::Matrix6::<f64>::identity() * 1e-9;
-    match a.try_inverse() {
-        Some(l) => core::array::from_fn(|i| l[(i, i)].max(0.0)),
-        None => [1.0; 6],
-    }
+    let a = *j * m_inv * j.transpose();
+    let scale = (0..6).map(|i| a[(i, i)]).fold(0.0f64, f64::max);
+    let lambda = (a + nalgebra::Matrix6::<f64>::identity() * (1e-12 * scale)).try_inverse();
+    core::array::from_fn(|i| {
+        let (Some(l), true) = (lambda, a[(i, i)] > 1e-9 * scale) else {
+            return (0.0, 0.0);
+        };
+        let critical = 2.0 * zeta * (k[i].max(0.0) * l[(i, i)].max(0.0)).sqrt();
+        (critical, 1.0 / (6.0 * ts * a[(i, i)]))
+    })
 }
 
 /// Chooses the simulation step from the joint and contact stiffness, with a whole number of
@@ -807,15 +826,31 @@ impl<const N: usize> Runner<N> {
                     (x, v)
                 };
                 let k = c.stiffness.unwrap_or([1500.0; 3]);
-                let lambda =
-                    cartesian_inertia(&true_model, &params, c.torque_feedback, &q0, body, &point);
-                let critical = |k: f64, m: f64| 2.0 * c.zeta * (k * m).sqrt();
+                let kr = c.rotational.map_or(100.0, |r| r[0]);
+                let defaults = default_cartesian_damping(
+                    &true_model,
+                    &params,
+                    c.torque_feedback,
+                    &q0,
+                    body,
+                    &point,
+                    &[k[0], k[1], k[2], kr, kr, kr],
+                    c.zeta,
+                    ts,
+                );
                 let d = c
                     .damping
-                    .unwrap_or_else(|| [0, 1, 2].map(|i| critical(k[i], lambda[i])));
+                    .unwrap_or_else(|| [0, 1, 2].map(|i| defaults[i].0.min(defaults[i].1)));
+                // One rotational damping for the three axes: critical for the heaviest, within
+                // the cap of the lightest, which keeps the sampled loop stable.
                 let r = c.rotational.unwrap_or_else(|| {
-                    let m = lambda[3].max(lambda[4]).max(lambda[5]);
-                    [100.0, critical(100.0, m)]
+                    let critical = defaults[3..].iter().map(|d| d.0).fold(0.0, f64::max);
+                    let cap = defaults[3..]
+                        .iter()
+                        .filter(|d| d.1 > 0.0)
+                        .map(|d| d.1)
+                        .fold(f64::INFINITY, f64::min);
+                    [kr, critical.min(cap)]
                 });
                 Box::new(CartesianImpedance {
                     body,

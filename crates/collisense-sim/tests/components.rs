@@ -393,6 +393,96 @@ fn cartesian_impedance_defaults_are_damped() {
     assert!(late < 1e-3, "still {late} m off after 3 s");
 }
 
+/// The default Cartesian damping is the same whatever the joint capacity `N` of the build
+/// (the command line runs 16): a run of the 7-joint LWR in a 16-joint runner follows the
+/// 7-joint one. (The capacity's unused joints had made `M` singular, and the defaults fell
+/// back to a 1 kg guess.)
+#[test]
+fn cartesian_impedance_defaults_do_not_depend_on_the_capacity() {
+    let body = format!(
+        "rigid = true\nfrictionless = true\nduration = 1.0\nq0 = {}\n\
+         [controller]\nkind = \"cartesian_impedance\"\nlink = \"lwr_flange\"\nnull_damping = 5.0\n\
+         [trajectory]\nkind = \"cartesian\"\npoints = [[0.1, 0.6, 0.05, 0.0, 0.0]]\n",
+        toml_list(&v(BENT))
+    );
+    let seven = runner(&body).collect();
+    let dir = robots();
+    let profile = dir.join("lwr4.profile.toml");
+    let robot16 = Robot::<16>::from_urdf(dir.join("lwr4.urdf"), Some(profile.as_path()))
+        .expect("the LWR in a 16-joint build");
+    let sixteen = Runner::<16>::new(&scenario(&body), robot16, FILE)
+        .unwrap_or_else(|e| panic!("runner: {e}"))
+        .collect();
+    assert_eq!(seven.len(), sixteen.len());
+    let mut worst = 0.0f64;
+    for (a, b) in seven.iter().zip(&sixteen) {
+        for i in 0..N {
+            worst = worst.max((a.truth.state.q[i] - b.truth.state.q[i]).abs());
+        }
+    }
+    println!("7- vs 16-joint build: max |q_7 - q_16| = {worst:.1e} rad");
+    // The same arithmetic up to the order of sums over the padded joints (zeros): rounding
+    // only, 1e-12 rad; a different damping moves q by 1e-3 rad within the run.
+    assert!(worst < 1e-12, "the builds differ by {worst} rad");
+}
+
+/// At a singular pose (the LWR stretched upright, q0 = 0, where the Cartesian inertia is
+/// unbounded along z) and on an arm with fewer than six joints, the default damping stays
+/// within what the 1 ms sampled loop can take: the arm moves 5 cm and settles, with no
+/// blow-up. (Uncapped critical damping on `Lambda_ii` made the 2R arm diverge to 3e24 rad/s.)
+#[test]
+fn cartesian_impedance_defaults_are_stable_at_a_singularity() {
+    let mut r = runner(
+        "rigid = true\nfrictionless = true\nduration = 3.0\nq0 = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\n\
+         [controller]\nkind = \"cartesian_impedance\"\nlink = \"lwr_flange\"\nnull_damping = 5.0\n\
+         [trajectory]\nkind = \"cartesian\"\npoints = [[0.1, 0.6, 0.05, 0.0, 0.0]]\n",
+    );
+    let samples = r.collect();
+    let peak = samples
+        .iter()
+        .map(|s| s.truth.state.qd.amax())
+        .fold(0.0, f64::max);
+    let last = samples.last().expect("samples");
+    println!(
+        "stretched LWR: peak |qd| {peak:.3} rad/s, final |qd| {:.1e} rad/s",
+        last.truth.state.qd.amax()
+    );
+    // A 5 cm quintic move over 0.5 s of a 1.2 m arm asks for about 0.15 rad/s; an unstable
+    // loop grows without bound (or to NaN).
+    assert!(
+        peak.is_finite() && peak < 1.0,
+        "peak joint speed {peak} rad/s"
+    );
+    assert!(last.truth.state.qd.amax() < 1e-2, "not settled");
+
+    let dir = robots();
+    let robot = Robot::<N>::from_urdf(
+        dir.join("planar_2r.urdf"),
+        Some(dir.join("planar_2r.profile.toml").as_path()),
+    )
+    .expect("planar 2R");
+    let tip = "tip";
+    let text = format!(
+        "name = \"planar\"\nrobot = \"../robots/planar_2r.urdf\"\nrigid = true\nfrictionless = true\n\
+         duration = 3.0\nq0 = [0.3, 0.9]\n\
+         [controller]\nkind = \"cartesian_impedance\"\nlink = \"{tip}\"\nnull_damping = 0.5\n\
+         [trajectory]\nkind = \"cartesian\"\npoints = [[0.1, 0.6, 0.05, 0.0, 0.0]]\n"
+    );
+    let sc = Scenario::from_str_named(&text, FILE).unwrap_or_else(|e| panic!("{e}"));
+    let samples = Runner::new(&sc, robot, FILE)
+        .unwrap_or_else(|e| panic!("runner: {e}"))
+        .collect();
+    let peak = samples
+        .iter()
+        .map(|s| s.truth.state.qd.amax())
+        .fold(0.0, f64::max);
+    println!("planar 2R: peak |qd| {peak:.3} rad/s");
+    assert!(
+        peak.is_finite() && peak < 2.0,
+        "planar 2R: peak joint speed {peak} rad/s"
+    );
+}
+
 /// On flexible joints the Cartesian impedance acts on the motor side (Ott, Albu-Schaeffer):
 /// its law on `(theta, theta_dot)` is the rigid law on the gravity-corrected motor position
 /// `q_bar = theta - K_J^-1 g(q_bar)` and `theta_dot`, and it does not read the link side. At
