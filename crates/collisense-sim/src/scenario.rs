@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use collisense_core::isolation::LinkSurface;
 use collisense_core::spatial::{Mat3, Vec3};
-use collisense_core::{JointState, JointVector, Model, Workspace, dynamics};
+use collisense_core::{JointState, JointType, JointVector, Model, Workspace, dynamics};
 use collisense_model::monitors::{Monitor, MonitorConfig, MonitorOutput};
 use collisense_model::{LoadError, Robot};
 use serde::Deserialize;
@@ -1213,7 +1213,8 @@ impl<const N: usize> Runner<N> {
     /// force estimate), the step goes along the residual `mu` over the joints that carry the
     /// link: the contact point then moves along `J_c mu = J_c J_c^T F_ext`, which has a
     /// positive component along the force, i.e. away from the obstacle, and the step is
-    /// scaled so no point of the link's collision shapes moves more than `distance`.
+    /// scaled so no point of the collision shapes (the contact may lie on any link beyond the
+    /// isolated one) and no body origin moves more than `distance`.
     fn retraction(
         &mut self,
         q: &JointVector<N>,
@@ -1247,19 +1248,39 @@ impl<const N: usize> Runner<N> {
                 }
             }
         }
-        // Along mu over the joints that carry body b, bounded by the links' levers.
+        // Along mu over the joints that carry body b. The contact is on b or beyond it (58),
+        // and the step moves all of that rigidly: scaled so that no point of any collision
+        // shape, nor any body origin, travels more than `distance` along the joint-space line.
         let mut dq = zero;
         let mut k = Some(b);
         while let Some(i) = k {
             dq[i] = out.mu[i];
             k = model.parent(i);
         }
-        let mut reach = 0.0f64;
-        for shape in self.env.world.links.iter().filter(|l| l.body == b) {
-            if let Some(levers) = &shape.levers {
-                reach = reach.max(levers.iter().map(|&(i, l)| dq[i].abs() * l).sum());
+        dynamics::forward_kinematics(model, &mut self.ws, q);
+        let poses = self.ws.body_poses();
+        // Bound on the speed of a ball (centre c, radius r) on `body` per unit step: a revolute
+        // joint moves it by at most |c - o_i| + r per radian, a prismatic one 1 m per m.
+        let travel = |c: Vec3, r: f64, body: usize| {
+            let mut sum = 0.0;
+            let mut k = Some(body);
+            while let Some(i) = k {
+                let lever = if model.kind(i) == JointType::Prismatic {
+                    1.0
+                } else {
+                    (c - poses[i].trans).norm() + r
+                };
+                sum += dq[i].abs() * lever;
+                k = model.parent(i);
             }
-        }
+            sum
+        };
+        let shapes = self.env.world.links.iter().map(|l| {
+            let c = poses[l.body].act_point(&l.placement.trans);
+            travel(c, l.bound, l.body)
+        });
+        let origins = (0..model.dof()).map(|k| travel(poses[k].trans, 0.0, k));
+        let reach = shapes.chain(origins).fold(0.0f64, f64::max);
         if !(reach > 0.0 && reach.is_finite()) {
             return zero;
         }

@@ -685,6 +685,29 @@ fn retract_isolated_on_link_2_still_retracts() {
         iso.wrench.map(|w| w.force)
     );
     assert_eq!(iso.link.body, Some(1), "this case isolates link 2 (body 1)");
+    // The step is scaled to the farthest point: the contact point, on a link beyond the
+    // isolated one, moves away by at most the 5 cm distance (plus what the PD's tracking
+    // error adds, 1 % here) and by a fair part of it.
+    let model = r.sim.model.clone();
+    let last = samples.last().expect("samples");
+    let mut moved_max = 0.0f64;
+    for c in &fired.truth.contacts {
+        let before = point_at(&model, &fired.truth.state.q, c.body, &c.point_local);
+        let after = point_at(&model, &last.truth.state.q, c.body, &c.point_local);
+        let moved = after - before;
+        println!(
+            "contact on body {}: moved {:.4} m, {:.4} m along the wall's push",
+            c.body,
+            moved.norm(),
+            moved.dot(&c.force) / c.force.norm()
+        );
+        assert!(moved.dot(&c.force) > 0.0, "moved into the wall");
+        moved_max = moved_max.max(moved.norm());
+    }
+    assert!(
+        (0.2 * 0.05..=1.01 * 0.05).contains(&moved_max),
+        "the contact point moved {moved_max} m on a 5 cm retraction"
+    );
     let last_contact = samples
         .iter()
         .rev()
