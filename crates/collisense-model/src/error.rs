@@ -34,19 +34,22 @@ impl LoadError {
 
 impl LoadError {
     /// A TOML parse or schema error in `text` (the contents of `file`): the 1-based line
-    /// where the error's span starts, and as the element the table (`[controller]`,
-    /// `[[monitor]]`) that holds it, if any.
+    /// where the error's span starts, and as the element the section header (`[controller]`,
+    /// `[[monitor]]`) it lies under, if any. Keys of an inline table or a dotted key at the
+    /// top (`controller.kind = ...`) are named by the section they are written in.
     pub fn from_toml(file: &str, text: &str, e: &toml::de::Error) -> Self {
         let start = e.span().map(|s| s.start.min(text.len()));
-        let line = start.map(|s| text[..s].matches('\n').count() + 1);
+        // A span at the very end (after the last newline) names the last line.
+        let lines = text.lines().count().max(1);
+        let line = start.map(|s| (text[..s].matches('\n').count() + 1).min(lines));
         let element = line
             .and_then(|l| {
-                text.lines()
-                    .take(l)
-                    .filter_map(table_header)
+                table_headers(text)
+                    .into_iter()
+                    .take_while(|(at, _)| *at <= l)
                     .last()
-                    .map(str::to_owned)
             })
+            .map(|(_, h)| h.to_owned())
             .unwrap_or_default();
         LoadError::new(
             file,
@@ -57,21 +60,101 @@ impl LoadError {
     }
 }
 
-/// The table header on `line` (`[a.b]` or `[[a]]`, without a trailing comment), or `None`
-/// for any other line, including the rows of a multi-line array.
-fn table_header(line: &str) -> Option<&str> {
-    let head = line.split('#').next().unwrap_or("").trim();
-    let inner = head.strip_prefix('[')?.strip_suffix(']')?;
-    let inner = inner
-        .strip_prefix('[')
-        .and_then(|i| i.strip_suffix(']'))
-        .unwrap_or(inner)
-        .trim();
-    let first = inner.chars().next()?;
-    let key_path = inner
-        .chars()
-        .all(|c| c.is_ascii_alphanumeric() || "_-.\" ".contains(c));
-    ((first.is_ascii_alphabetic() || first == '_' || first == '"') && key_path).then_some(head)
+/// The table headers of a TOML text (`[a.b]`, `[[a]]`, with bare, `"basic"` or `'literal'`
+/// keys), each with its 1-based line. A small lexer: it skips strings (single- and
+/// multi-line), comments and the brackets of values (multi-line arrays, inline tables), so
+/// that only a `[` that opens a line outside all of those starts a header.
+fn table_headers(text: &str) -> Vec<(usize, &str)> {
+    let b = text.as_bytes();
+    let mut out = Vec::new();
+    let (mut i, mut line, mut depth) = (0usize, 1usize, 0usize);
+    let mut line_start = true;
+    while i < b.len() {
+        let c = b[i];
+        if c == b'\n' {
+            line += 1;
+            line_start = true;
+            i += 1;
+            continue;
+        }
+        if line_start && (c == b' ' || c == b'\t' || c == b'\r') {
+            i += 1;
+            continue;
+        }
+        if line_start && depth == 0 && c == b'[' {
+            let start = i;
+            let double = b.get(i + 1) == Some(&b'[');
+            i += if double { 2 } else { 1 };
+            // The key path up to the closing bracket, skipping quoted keys.
+            while i < b.len() && b[i] != b']' && b[i] != b'\n' {
+                if b[i] == b'"' || b[i] == b'\'' {
+                    i = skip_string(b, i);
+                } else {
+                    i += 1;
+                }
+            }
+            let end = if double { i + 2 } else { i + 1 };
+            if end <= b.len() && text.is_char_boundary(end) {
+                out.push((line, text[start..end].trim_end_matches('\r')));
+            }
+            // The rest of the line is a comment at most.
+            while i < b.len() && b[i] != b'\n' {
+                i += 1;
+            }
+            continue;
+        }
+        line_start = false;
+        match c {
+            b'#' => {
+                while i < b.len() && b[i] != b'\n' {
+                    i += 1;
+                }
+            }
+            b'"' | b'\'' => {
+                let next = skip_string(b, i);
+                line += b[i..next].iter().filter(|&&x| x == b'\n').count();
+                i = next;
+            }
+            b'[' | b'{' => {
+                depth += 1;
+                i += 1;
+            }
+            b']' | b'}' => {
+                depth = depth.saturating_sub(1);
+                i += 1;
+            }
+            _ => i += 1,
+        }
+    }
+    out
+}
+
+/// The index just past the string that opens at `b[i]` (`"`, `'`, `"""` or `'''`), or the
+/// end of the text if it does not close.
+fn skip_string(b: &[u8], i: usize) -> usize {
+    let q = b[i];
+    let triple = b.len() >= i + 3 && b[i + 1] == q && b[i + 2] == q;
+    let mut k = i + if triple { 3 } else { 1 };
+    while k < b.len() {
+        if q == b'"' && b[k] == b'\\' {
+            k += 2;
+            continue;
+        }
+        if !triple && b[k] == b'\n' {
+            return k;
+        }
+        if b[k] == q && (!triple || (b.len() >= k + 3 && b[k + 1] == q && b[k + 2] == q)) {
+            // A closing triple may be followed by up to two more quotes that belong to the
+            // string's content.
+            let mut end = k + if triple { 3 } else { 1 };
+            while triple && end < b.len() && b[end] == q && end < k + 5 {
+                end += 1;
+            }
+            return end;
+        }
+        k += 1;
+    }
+    b.len()
 }
 
 impl fmt::Display for LoadError {
@@ -151,11 +234,42 @@ mod tests {
         let text = "name = \"a\"\npoints = [\n  [1.0, 2.0],\n  [3.0]\n]\nbogus = 2\n";
         let e = error(text);
         assert_eq!((e.line, e.element.as_str()), (Some(6), ""), "{e}");
-        assert_eq!(table_header("  [1.0, 2.0],"), None);
-        assert_eq!(table_header("[3.0]"), None);
+        fn heads(t: &str) -> Vec<&str> {
+            table_headers(t).into_iter().map(|h| h.1).collect()
+        }
+        assert!(heads("a = [\n[inf],\n[true],\n[\"x\"]\n]\n").is_empty());
+        assert_eq!(heads("[joints.\"elbow\"] # c\n"), ["[joints.\"elbow\"]"]);
+    }
+
+    /// Strings are skipped, whatever they hold, and keys may be quoted either way, hold `#`
+    /// or `]`, or start with a digit; CRLF line ends count as one line.
+    #[test]
+    fn headers_are_found_past_strings_and_quoted_keys() {
+        fn heads(t: &str) -> Vec<(usize, &str)> {
+            table_headers(t)
+        }
+        let text = "s = \"\"\"\n[not]\n\"\"\"\nt = \'\'\'\n[nor]\'\'\'\n['a']\n[\"a#b\"]\n[1x]\r\n[\"x]y\"]\n";
         assert_eq!(
-            table_header("[joints.\"elbow\"] # c"),
-            Some("[joints.\"elbow\"]")
+            heads(text),
+            [
+                (6, "['a']"),
+                (7, "[\"a#b\"]"),
+                (8, "[1x]"),
+                (9, "[\"x]y\"]")
+            ]
         );
+        let e = error("name = \"a\"\n[controller]\r\nkind = \"pd\"\r\ngain = 1\r\n");
+        assert_eq!(
+            (e.line, e.element.as_str()),
+            (Some(4), "[controller]"),
+            "{e}"
+        );
+    }
+
+    /// An error at the very end of the text names its last line.
+    #[test]
+    fn an_error_at_the_end_names_the_last_line() {
+        let e = error("name = \"a\"\n[controller]\n");
+        assert_eq!(e.line, Some(2), "{e}");
     }
 }

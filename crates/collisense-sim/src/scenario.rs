@@ -27,7 +27,10 @@ use crate::trajectory::{Quintic, Sinusoid, Trajectory, Waypoints};
 pub struct ControllerSpec {
     /// `pd_gravity`, `joint_impedance`, `computed_torque` or `cartesian_impedance`.
     pub kind: String,
-    /// Bandwidth for inertia-scaled gains [rad/s] (when `kp`/`kd` are not given).
+    /// Bandwidth for inertia-scaled gains [rad/s] (when `kp`/`kd` are not given): `K_p =
+    /// (M_ii(q0) + B_i) omega^2` and `K_d = 2 zeta omega (M_ii(q0) + B_i)`. With joint torque
+    /// feedback `s` the motor inertia appears as `B_i / s`, so the joint loops are faster
+    /// than `omega` (1.75-2x on the LWR with `s = 4`).
     #[serde(default = "default_omega")]
     pub omega: f64,
     /// Damping ratio for inertia-scaled gains.
@@ -133,11 +136,11 @@ pub struct EffectsSpec {
 /// The link-side Coulomb friction of the `link_friction` effect [N m] (Sec. VII-B 6).
 pub const LINK_COULOMB_FRICTION: f64 = 0.5;
 
-/// `[effects]` window: the effects act only for `start < t < end` (Fig. 7).
 /// The highest sensor and control rate a scenario may ask for [Hz] (8x the fastest joint
 /// torque loops in use; the sensor delays are held as lines of samples at this rate).
 pub const MAX_SAMPLE_RATE: f64 = 64_000.0;
 
+/// `[effects]` window: the effects act only for `start < t < end` (Fig. 7).
 fn in_window(window: Option<(f64, f64)>, t: f64) -> bool {
     window.is_none_or(|(a, b)| t > a && t < b)
 }
@@ -377,11 +380,14 @@ fn vector<const N: usize>(
     if v.iter().any(|x| !x.is_finite()) {
         return Err(err(file, what, "must be finite".into()));
     }
+    // The capacity's unused joints stay at zero.
     Ok(JointVector::from_fn(|i, _| {
-        if v.len() == 1 {
+        if i >= n {
+            0.0
+        } else if v.len() == 1 {
             v[0]
         } else {
-            v.get(i).copied().unwrap_or(0.0)
+            v[i]
         }
     }))
 }
@@ -663,6 +669,17 @@ impl<const N: usize> Runner<N> {
         };
         let profile = robot.profile_or_rigid();
         let mut params = JointParams::<N>::from_profile(&profile);
+        let elastic = (0..n).filter(|&i| params.stiffness[i] > 0.0).count();
+        if elastic != 0 && elastic != n {
+            return Err(err(
+                file,
+                "robot",
+                format!(
+                    "{elastic} of {n} joints have a joint stiffness: the reduced model (13)-(17) \
+                     needs all or none"
+                ),
+            ));
+        }
         if scenario.rigid {
             params = params.rigidified();
         }
@@ -826,6 +843,20 @@ impl<const N: usize> Runner<N> {
                     (x, v)
                 };
                 let k = c.stiffness.unwrap_or([1500.0; 3]);
+                let valid = |v: &[f64]| v.iter().all(|x| x.is_finite() && *x >= 0.0);
+                for (key, v) in [
+                    ("stiffness", c.stiffness.map(|v| v.to_vec())),
+                    ("damping", c.damping.map(|v| v.to_vec())),
+                    ("rotational", c.rotational.map(|v| v.to_vec())),
+                ] {
+                    if v.is_some_and(|v| !valid(&v)) {
+                        return Err(err(
+                            file,
+                            &format!("[controller] {key}"),
+                            "must be finite and >= 0".into(),
+                        ));
+                    }
+                }
                 let kr = c.rotational.map_or(100.0, |r| r[0]);
                 let defaults = default_cartesian_damping(
                     &true_model,

@@ -8,7 +8,9 @@ use collisense_model::Sensors;
 use crate::robot::SimState;
 
 /// Which of the Sec. VII-B effects are on. Physical effects (link friction) and model errors
-/// (end-effector mass) are applied by the scenario runner; the rest here.
+/// (end-effector mass) are applied by the scenario runner; the rest here. A rigid robot has
+/// no joint torque sensor: the runner reports its `tau_J` as the commanded `tau_m`, so the
+/// tau_J effects (2, 3 and the tau_J delay) do not act there.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Effects {
     /// 1) Motor encoder quantisation (`motor_encoder_increments` per motor revolution).
@@ -148,8 +150,8 @@ impl<const N: usize> Delay<N> {
         }
     }
 
-    /// Pushes `x` and returns the value `samples` ago (the oldest; `x` itself until filled,
-    /// and always for a delay of no samples).
+    /// Pushes `x` and returns the value `samples` ago: the first value pushed until there
+    /// is one that old, and `x` itself for a delay of no samples.
     fn push(&mut self, x: JointVector<N>) -> JointVector<N> {
         if self.buffer.is_empty() {
             return x;
@@ -205,7 +207,8 @@ impl FirstOrderHold {
 
     fn new(time_constant: f64, h: f64) -> Self {
         let a = (-h / time_constant).exp();
-        // (T / h)(1 - a) = -expm1(-x) / x, x = h / T, computed without cancellation.
+        // (T / h)(1 - a) = -expm1(-x) / x, x = h / T (c itself, about -x/2 for a small x,
+        // is the difference of two numbers near 1: an absolute error of an ulp).
         let x = h / time_constant;
         FirstOrderHold {
             a,
@@ -312,6 +315,9 @@ impl<const N: usize> SensorChain<N> {
     /// first-order filters on theta and tau_J), advanced by `h` at the simulation rate so the
     /// filters act on the continuous signals, as the sensor electronics do.
     pub fn advance(&mut self, h: f64, x: &SimState<N>, tau_j: &JointVector<N>) {
+        if !(h > 0.0 && h.is_finite()) {
+            return;
+        }
         let (theta, tau) = self.front_end_inputs(x, tau_j);
         let e = self.effects;
         let s = self.spec;
@@ -419,8 +425,12 @@ impl<const N: usize> SensorChain<N> {
         } else {
             x.qd
         };
-        // Motor velocity: differentiated from the measured theta when it is nonideal.
-        let theta_dot = if e.encoder_quantization || e.position_filter || e.position_delay {
+        // Motor velocity: differentiated from the measured theta when it is nonideal (an
+        // effect switched on that acts: increments, a corner frequency, a delay of samples).
+        let theta_nonideal = (e.encoder_quantization && s.motor_encoder_increments > 0)
+            || (e.position_filter && s.position_filter_hz > 0.0)
+            || (e.position_delay && !self.theta_delay.buffer.is_empty());
+        let theta_dot = if theta_nonideal {
             match self.theta_prev {
                 Some((tp, thp)) if t > tp => (theta - thp) / (t - tp),
                 _ => x.theta_dot,

@@ -1375,6 +1375,13 @@ fn scenario_errors_name_the_offending_key() {
             "8 entries",
         ),
         (
+            format!(
+                "{base}[controller]\nkind = \"cartesian_impedance\"\nlink = \"lwr_flange\"\nstiffness = [1000.0, -5.0, 1000.0]\n"
+            ),
+            "[controller] stiffness",
+            "must be finite and >= 0",
+        ),
+        (
             format!("sample_rate = 1e9\n{base}{ctl}"),
             "sample_rate",
             "at most 64000 Hz",
@@ -1445,6 +1452,24 @@ fn scenario_errors_name_the_offending_key() {
     println!("{e}");
     assert_eq!(e.line, Some(3), "{e}");
     assert!(e.message.contains("invalid type"), "{e}");
+}
+
+/// A profile that gives some joints a stiffness and others none is refused: the reduced
+/// flexible-joint model (13)-(17) needs all or none (a zero next to an elastic joint would
+/// divide by zero in the motor reference).
+#[test]
+fn a_partly_elastic_arm_is_an_error() {
+    let mut robot = lwr4();
+    let profile = robot.profile.as_mut().expect("the LWR's profile");
+    profile.joints[3].stiffness = 0.0;
+    let sc = scenario("duration = 0.1\nq0 = [0.0]\n[controller]\nkind = \"pd_gravity\"\n");
+    let e = match Runner::new(&sc, robot, FILE) {
+        Ok(_) => panic!("a partly elastic arm loads"),
+        Err(e) => e,
+    };
+    println!("{e}");
+    assert_eq!(e.element, "robot", "{e}");
+    assert!(e.message.contains("6 of 7 joints"), "{e}");
 }
 
 /// A parse error whose span starts at the beginning of a line (an unknown key, a table

@@ -1149,7 +1149,8 @@ fn delays_shift_theta_and_tau_j_by_exactly_1_ms() {
 }
 
 /// A profile delay of zero with the delay effects on shifts nothing (it used to read one
-/// sample late), and a delay of half a sample rounds to the nearest whole sample.
+/// sample late) and leaves theta_dot the true one, and a delay rounds to the nearest whole
+/// sample.
 #[test]
 fn delays_round_to_whole_samples_including_none() {
     let l = lwr();
@@ -1173,6 +1174,10 @@ fn delays_round_to_whole_samples_including_none() {
                 "tau_J, delay {delay} s at {} s",
                 r.t
             );
+            if d == 0 {
+                // No delay acts: theta_dot is the true one, not differentiated.
+                assert_eq!(r.m.theta_dot, r.x.theta_dot, "theta_dot at {} s", r.t);
+            }
         }
     }
 }
