@@ -4,7 +4,8 @@
 //! the ground truth they produce, scenario loading errors and seeded noise. No mocks: every
 //! test runs the real simulator, contact world or loader. Run in release mode.
 
-use std::path::{Path, PathBuf};
+mod common;
+use common::{lwr4, robots};
 
 use collisense_core::spatial::{Inertia, Mat3, Vec3};
 use collisense_core::{JointVector, Model, Workspace, dynamics};
@@ -20,18 +21,6 @@ type V = JointVector<N>;
 
 /// Name the inline scenarios report in their errors.
 const FILE: &str = "<components>";
-
-fn robots() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/robots")
-}
-
-/// The LWR asset with its profile (flexible joints, motor friction, sensor specs).
-fn lwr4() -> Robot<N> {
-    let dir = robots();
-    let profile = dir.join("lwr4.profile.toml");
-    Robot::<N>::from_urdf(dir.join("lwr4.urdf"), Some(profile.as_path()))
-        .expect("assets/robots/lwr4.urdf and its profile load")
-}
 
 /// An inline scenario on the LWR: `body` is everything after the robot line.
 fn scenario(body: &str) -> Scenario {

@@ -11,13 +11,15 @@
 //! is derived from the discretisation or from rounding; the tests print what they measured.
 //! Run in release mode.
 
+mod common;
+use common::lwr4;
+
 use std::f64::consts::{E, FRAC_1_SQRT_2, FRAC_PI_4, PI, TAU};
-use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use collisense_core::spatial::Inertia;
 use collisense_core::{JointState, JointVector, Workspace, dynamics};
-use collisense_model::{Robot, Sensors};
+use collisense_model::Sensors;
 use collisense_sim::friction::FrictionModel;
 use collisense_sim::robot::no_load;
 use collisense_sim::scenario::LINK_COULOMB_FRICTION;
@@ -38,18 +40,6 @@ const BENT: [f64; N] = [0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0];
 /// The time constant of the profile's 300 Hz first-order filters, `1 / (2 pi 300 Hz)`.
 fn tau_300() -> f64 {
     1.0 / (TAU * 300.0)
-}
-
-fn robots() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/robots")
-}
-
-/// The LWR asset with its profile (flexible joints, motor friction, sensor specs).
-fn lwr4() -> Robot<N> {
-    let dir = robots();
-    let profile = dir.join("lwr4.profile.toml");
-    Robot::<N>::from_urdf(dir.join("lwr4.urdf"), Some(profile.as_path()))
-        .expect("assets/robots/lwr4.urdf and its profile load")
 }
 
 /// What the runner hands the LWR's sensor chain: the profile's `[sensors]`, `K_J`, the gear
