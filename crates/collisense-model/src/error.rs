@@ -67,7 +67,9 @@ impl LoadError {
 fn table_headers(text: &str) -> Vec<(usize, &str)> {
     let b = text.as_bytes();
     let mut out = Vec::new();
-    let (mut i, mut line, mut depth) = (0usize, 1usize, 0usize);
+    // A byte-order mark (the parser skips it) does not end the first line's start.
+    let bom = if text.starts_with('\u{feff}') { 3 } else { 0 };
+    let (mut i, mut line, mut depth) = (bom, 1usize, 0usize);
     let mut line_start = true;
     while i < b.len() {
         let c = b[i];
@@ -93,9 +95,11 @@ fn table_headers(text: &str) -> Vec<(usize, &str)> {
                     i += 1;
                 }
             }
-            let end = if double { i + 2 } else { i + 1 };
-            if end <= b.len() && text.is_char_boundary(end) {
-                out.push((line, text[start..end].trim_end_matches('\r')));
+            // Only a header that closes on its line counts (`]`, or `]]` after `[[`).
+            let closed = b.get(i) == Some(&b']') && (!double || b.get(i + 1) == Some(&b']'));
+            if closed {
+                let end = if double { i + 2 } else { i + 1 };
+                out.push((line, &text[start..end]));
             }
             // The rest of the line is a comment at most.
             while i < b.len() && b[i] != b'\n' {
@@ -129,8 +133,8 @@ fn table_headers(text: &str) -> Vec<(usize, &str)> {
     out
 }
 
-/// The index just past the string that opens at `b[i]` (`"`, `'`, `"""` or `'''`), or the
-/// end of the text if it does not close.
+/// The index just past the string that opens at `b[i]` (`"`, `'`, `"""` or `'''`); for
+/// one that does not close, the end of its line (single-line) or of the text (multi-line).
 fn skip_string(b: &[u8], i: usize) -> usize {
     let q = b[i];
     let triple = b.len() >= i + 3 && b[i + 1] == q && b[i + 2] == q;
@@ -264,6 +268,19 @@ mod tests {
             (Some(4), "[controller]"),
             "{e}"
         );
+    }
+
+    /// Escapes in basic strings, backslashes in literal strings, brackets in comments, a
+    /// byte-order mark and an unclosed header.
+    #[test]
+    fn headers_past_escapes_comments_and_a_bom() {
+        fn heads(t: &str) -> Vec<(usize, &str)> {
+            table_headers(t)
+        }
+        let text = "a = \"x\\\"[y]\"\nb = 'C:\\'\n[c] # [d]\nd = \"\"\"\"q\"\"\"\"\n[e]\n# [f]\n";
+        assert_eq!(heads(text), [(3, "[c]"), (5, "[e]")]);
+        assert_eq!(heads("\u{feff}[g]\nx = 1\n"), [(1, "[g]")]);
+        assert_eq!(heads("[h\nk = 1\n[[i]\n[j]\n"), [(4, "[j]")]);
     }
 
     /// An error at the very end of the text names its last line.

@@ -45,8 +45,9 @@ pub struct ControllerSpec {
     /// Cartesian impedance: translational stiffness [N/m].
     pub stiffness: Option<[f64; 3]>,
     /// Cartesian impedance: translational damping [N s/m]; default `2 zeta sqrt(K_i
-    /// Lambda_ii(q0))` per axis on the Cartesian inertia `Lambda = (J M^-1 J^T)^-1`, capped
-    /// at singular poses where the sampled loop would go unstable.
+    /// Lambda_ii(q0))` per axis on the Cartesian inertia `Lambda = (J M^-1 J^T)^-1` at `q0`,
+    /// capped where the sampled loop would go unstable at `q0` (near a singularity); an axis
+    /// that cannot move at `q0` takes the least of the others. Fixed for the run.
     pub damping: Option<[f64; 3]>,
     /// Cartesian impedance: rotational stiffness and damping; default stiffness 100 N m/rad
     /// and damping `2 zeta sqrt(K_r max_i Lambda_ii)` over the rotational axes, capped as
@@ -570,7 +571,8 @@ fn add_mass<const N: usize>(
 /// capped where the sampled loop would damp faster than it samples: `D_i / m_i <= 1 / (6
 /// ts)` with `m_i = 1 / (J M^-1 J^T)_ii` the mass a force along that axis alone moves (the
 /// six axes together then stay below one sample's rate). Returns `(critical, cap)` per
-/// axis; an axis the joints cannot move gets `(0, 0)`.
+/// axis, `(0, 0)` for an axis the joints cannot move at `q`, or `None` when `M` or `J`
+/// cannot be had there. All of it holds at `q`; the gains then stay fixed as the arm moves.
 #[allow(clippy::too_many_arguments)]
 fn default_cartesian_damping<const N: usize>(
     model: &Model<N>,
@@ -582,7 +584,7 @@ fn default_cartesian_damping<const N: usize>(
     k: &[f64; 6],
     zeta: f64,
     ts: f64,
-) -> [(f64, f64); 6] {
+) -> Option<[(f64, f64); 6]> {
     let n = model.dof();
     let mut ws = Workspace::<N>::new();
     let mut m = *dynamics::crba(model, &mut ws, q);
@@ -594,22 +596,18 @@ fn default_cartesian_damping<const N: usize>(
             m[(i, i)] += params.motor_inertia[i] / torque_feedback.max(1.0);
         }
     }
-    let (Some(m_inv), Ok(j)) = (
-        m.cholesky().map(|c| c.inverse()),
-        dynamics::jacobian(model, &mut ws, q, body, point),
-    ) else {
-        return [(0.0, 0.0); 6];
-    };
-    let a = *j * m_inv * j.transpose();
+    let m_inv = m.cholesky()?.inverse();
+    let j = *dynamics::jacobian(model, &mut ws, q, body, point).ok()?;
+    let a = j * m_inv * j.transpose();
     let scale = (0..6).map(|i| a[(i, i)]).fold(0.0f64, f64::max);
     let lambda = (a + nalgebra::Matrix6::<f64>::identity() * (1e-12 * scale)).try_inverse();
-    core::array::from_fn(|i| {
+    Some(core::array::from_fn(|i| {
         let (Some(l), true) = (lambda, a[(i, i)] > 1e-9 * scale) else {
             return (0.0, 0.0);
         };
         let critical = 2.0 * zeta * (k[i].max(0.0) * l[(i, i)].max(0.0)).sqrt();
         (critical, 1.0 / (6.0 * ts * a[(i, i)]))
-    })
+    }))
 }
 
 /// Chooses the simulation step from the joint and contact stiffness, with a whole number of
@@ -670,7 +668,7 @@ impl<const N: usize> Runner<N> {
         let profile = robot.profile_or_rigid();
         let mut params = JointParams::<N>::from_profile(&profile);
         let elastic = (0..n).filter(|&i| params.stiffness[i] > 0.0).count();
-        if elastic != 0 && elastic != n {
+        if !scenario.rigid && elastic != 0 && elastic != n {
             return Err(err(
                 file,
                 "robot",
@@ -778,14 +776,13 @@ impl<const N: usize> Runner<N> {
                 }
             })
         };
-        let kp = match &c.kp {
-            Some(v) => vector::<N>(v, n, file, "[controller] kp")?,
-            None => scaled(c.omega * c.omega),
+        let gains = |v: &Option<Vec<f64>>, key: &str, default: f64| match v {
+            Some(v) if v.iter().any(|x| *x < 0.0) => Err(err(file, key, "must be >= 0".into())),
+            Some(v) => vector::<N>(v, n, file, key),
+            None => Ok(scaled(default)),
         };
-        let kd = match &c.kd {
-            Some(v) => vector::<N>(v, n, file, "[controller] kd")?,
-            None => scaled(2.0 * c.zeta * c.omega),
-        };
+        let kp = gains(&c.kp, "[controller] kp", c.omega * c.omega)?;
+        let kd = gains(&c.kd, "[controller] kd", 2.0 * c.zeta * c.omega)?;
         let flexible = params.is_flexible(n).then_some(params.stiffness);
         let controller: Box<dyn Controller<N>> = match c.kind.as_str() {
             "pd_gravity" => Box::new(PdGravity {
@@ -857,6 +854,19 @@ impl<const N: usize> Runner<N> {
                         ));
                     }
                 }
+                for (key, v) in [
+                    ("omega", c.omega),
+                    ("zeta", c.zeta),
+                    ("null_damping", c.null_damping),
+                ] {
+                    if !(v.is_finite() && v >= 0.0) {
+                        return Err(err(
+                            file,
+                            &format!("[controller] {key}"),
+                            "must be finite and >= 0".into(),
+                        ));
+                    }
+                }
                 let kr = c.rotational.map_or(100.0, |r| r[0]);
                 let defaults = default_cartesian_damping(
                     &true_model,
@@ -869,9 +879,39 @@ impl<const N: usize> Runner<N> {
                     c.zeta,
                     ts,
                 );
-                let d = c
-                    .damping
-                    .unwrap_or_else(|| [0, 1, 2].map(|i| defaults[i].0.min(defaults[i].1)));
+                let needs_default = c.damping.is_none() || c.rotational.is_none();
+                let defaults = match defaults {
+                    Some(d) => d,
+                    None if !needs_default => [(0.0, 0.0); 6],
+                    None => {
+                        return Err(err(
+                            file,
+                            "[controller] damping",
+                            "no default at q0 (no inertia or Jacobian there): give `damping` \
+                             and `rotational`"
+                                .into(),
+                        ));
+                    }
+                };
+                // An axis the joints cannot move at q0 (an arm stretched to a singularity)
+                // takes the least default of the other translational axes: it may move once
+                // the arm bends.
+                let moving: Vec<f64> = (0..3)
+                    .filter(|&i| defaults[i].1 > 0.0)
+                    .map(|i| defaults[i].0.min(defaults[i].1))
+                    .collect();
+                let fallback = moving.iter().copied().fold(f64::INFINITY, f64::min);
+                let d = c.damping.unwrap_or_else(|| {
+                    [0, 1, 2].map(|i| {
+                        if defaults[i].1 > 0.0 {
+                            defaults[i].0.min(defaults[i].1)
+                        } else if fallback.is_finite() {
+                            fallback
+                        } else {
+                            0.0
+                        }
+                    })
+                });
                 // One rotational damping for the three axes: critical for the heaviest, within
                 // the cap of the lightest, which keeps the sampled loop stable.
                 let r = c.rotational.unwrap_or_else(|| {

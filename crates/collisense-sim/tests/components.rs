@@ -423,7 +423,7 @@ fn cartesian_impedance_defaults_do_not_depend_on_the_capacity() {
 fn cartesian_impedance_defaults_are_stable_at_a_singularity() {
     let mut r = runner(
         "rigid = true\nfrictionless = true\nduration = 3.0\nq0 = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\n\
-         [controller]\nkind = \"cartesian_impedance\"\nlink = \"lwr_flange\"\nnull_damping = 5.0\n\
+         [controller]\nkind = \"cartesian_impedance\"\nlink = \"lwr_flange\"\n\
          [trajectory]\nkind = \"cartesian\"\npoints = [[0.1, 0.6, 0.05, 0.0, 0.0]]\n",
     );
     let samples = r.collect();
@@ -676,7 +676,7 @@ fn retract_isolated_on_link_2_still_retracts() {
     assert_eq!(iso.link.body, Some(1), "this case isolates link 2 (body 1)");
     // The step is scaled to the farthest point: the contact point, on a link beyond the
     // isolated one, moves away by at most the 5 cm distance (plus what the PD's tracking
-    // error adds, 1 % here) and by a fair part of it.
+    // error adds, 1 % here) and by most of it (link 7 carries the farthest shape).
     let model = r.sim.model.clone();
     let last = samples.last().expect("samples");
     let mut moved_max = 0.0f64;
@@ -694,7 +694,7 @@ fn retract_isolated_on_link_2_still_retracts() {
         moved_max = moved_max.max(moved.norm());
     }
     assert!(
-        (0.2 * 0.05..=1.01 * 0.05).contains(&moved_max),
+        (0.8 * 0.05..=1.01 * 0.05).contains(&moved_max),
         "the contact point moved {moved_max} m on a 5 cm retraction"
     );
     let last_contact = samples
@@ -1371,6 +1371,18 @@ fn scenario_errors_name_the_offending_key() {
             "must be finite and >= 0",
         ),
         (
+            format!("{base}[controller]\nkind = \"pd_gravity\"\nkd = [-1.0]\n"),
+            "[controller] kd",
+            "must be >= 0",
+        ),
+        (
+            format!(
+                "{base}[controller]\nkind = \"cartesian_impedance\"\nlink = \"lwr_flange\"\nzeta = nan\n"
+            ),
+            "[controller] zeta",
+            "must be finite and >= 0",
+        ),
+        (
             format!("sample_rate = 1e9\n{base}{ctl}"),
             "sample_rate",
             "at most 64000 Hz",
@@ -1459,6 +1471,12 @@ fn a_partly_elastic_arm_is_an_error() {
     println!("{e}");
     assert_eq!(e.element, "robot", "{e}");
     assert!(e.message.contains("6 of 7 joints"), "{e}");
+    // As a rigid arm the stiffness is not used, and it loads.
+    let mut robot = lwr4();
+    robot.profile.as_mut().expect("profile").joints[3].stiffness = 0.0;
+    let sc =
+        scenario("rigid = true\nduration = 0.1\nq0 = [0.0]\n[controller]\nkind = \"pd_gravity\"\n");
+    assert!(Runner::new(&sc, robot, FILE).is_ok(), "a rigid run of it");
 }
 
 /// A parse error whose span starts at the beginning of a line (an unknown key, a table
