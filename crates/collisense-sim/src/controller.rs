@@ -47,6 +47,21 @@ fn gravity_corrected_motor_position<const N: usize>(
     q_bar
 }
 
+/// The joint torque feedback `(s, D_s)` of the DLR/KUKA LWR's joint controller on joint `i`:
+/// a law's output `u` becomes `s u + (1 - s) tau_J - D_s tau_J_dot`, with `tau_J` and its
+/// rate from the motor and link measurements (14).
+fn torque_feedback<const N: usize>(
+    u: f64,
+    i: usize,
+    stiffness: &JointVector<N>,
+    x: &SimState<N>,
+    (s, ds): (f64, f64),
+) -> f64 {
+    let tau_j = stiffness[i] * (x.theta[i] - x.q[i]);
+    let tau_j_dot = stiffness[i] * (x.theta_dot[i] - x.qd[i]);
+    s * u + (1.0 - s) * tau_j - ds * tau_j_dot
+}
+
 /// Motor reference and gravity feedforward for a flexible-joint robot.
 fn motor_reference<const N: usize>(
     model: &Model<N>,
@@ -93,15 +108,11 @@ impl<const N: usize> Controller<N> for PdGravity<N> {
         match &self.flexible {
             Some(k) => {
                 let (theta_d, g) = motor_reference(model, ws, k, &d.0);
-                let (s, ds) = self.torque_feedback;
                 for i in 0..n {
                     let u = self.kp[i] * (theta_d[i] - x.theta[i])
                         + self.kd[i] * (d.1[i] - x.theta_dot[i])
                         + g[i];
-                    // tau_J and its rate from the motor and link measurements (14).
-                    let tau_j = k[i] * (x.theta[i] - x.q[i]);
-                    let tau_j_dot = k[i] * (x.theta_dot[i] - x.qd[i]);
-                    tau[i] = s * u + (1.0 - s) * tau_j - ds * tau_j_dot;
+                    tau[i] = torque_feedback(u, i, k, x, self.torque_feedback);
                 }
             }
             None => {
@@ -249,12 +260,8 @@ impl<const N: usize> Controller<N> for CartesianImpedance<N> {
             tau[c] = s;
         }
         if let Some(k) = &self.flexible {
-            let (s, ds) = self.torque_feedback;
             for i in 0..n {
-                // tau_J and its rate from the motor and link measurements (14).
-                let tau_j = k[i] * (x.theta[i] - x.q[i]);
-                let tau_j_dot = k[i] * (x.theta_dot[i] - x.qd[i]);
-                tau[i] = s * tau[i] + (1.0 - s) * tau_j - ds * tau_j_dot;
+                tau[i] = torque_feedback(tau[i], i, k, x, self.torque_feedback);
             }
         }
         tau
