@@ -137,6 +137,9 @@ pub struct JointImpedance<const N: usize> {
     pub damping: JointVector<N>,
     /// `Some(K_J)` for a flexible-joint robot.
     pub flexible: Option<JointVector<N>>,
+    /// Flexible joints: the joint torque feedback `(s, D_s)` of [`PdGravity`], applied to
+    /// the whole law's output (feedforward included). `(1, 0)`: none.
+    pub torque_feedback: (f64, f64),
 }
 
 impl<const N: usize> Controller<N> for JointImpedance<N> {
@@ -155,7 +158,13 @@ impl<const N: usize> Controller<N> for JointImpedance<N> {
             flexible: self.flexible,
             torque_feedback: (1.0, 0.0),
         };
-        pd.torque(model, ws, t, x, d) + ff
+        let mut tau = pd.torque(model, ws, t, x, d) + ff;
+        if let Some(k) = &self.flexible {
+            for i in 0..model.dof() {
+                tau[i] = torque_feedback(tau[i], i, k, x, self.torque_feedback);
+            }
+        }
+        tau
     }
 }
 

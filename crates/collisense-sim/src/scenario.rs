@@ -56,12 +56,12 @@ pub struct ControllerSpec {
     /// Cartesian impedance: null-space joint damping.
     #[serde(default)]
     pub null_damping: f64,
-    /// Flexible joints, `pd_gravity` and `cartesian_impedance`: joint torque feedback ratio
-    /// `s` (>= 1; 1 = none).
+    /// Flexible joints, `pd_gravity`, `joint_impedance` and `cartesian_impedance`: joint
+    /// torque feedback ratio `s` (>= 1; 1 = none).
     #[serde(default = "one")]
     pub torque_feedback: f64,
-    /// Flexible joints, `pd_gravity` and `cartesian_impedance`: joint torque rate damping
-    /// `D_s` [s].
+    /// Flexible joints, `pd_gravity`, `joint_impedance` and `cartesian_impedance`: joint
+    /// torque rate damping `D_s` [s].
     #[serde(default)]
     pub torque_damping: f64,
 }
@@ -795,6 +795,7 @@ impl<const N: usize> Runner<N> {
                 stiffness: kp,
                 damping: kd,
                 flexible,
+                torque_feedback: (c.torque_feedback, c.torque_damping),
             }),
             "computed_torque" => Box::new(ComputedTorque {
                 kp: JointVector::from_element(c.omega * c.omega),

@@ -147,6 +147,45 @@ fn joint_impedance_feedforward_tracks_a_fast_quintic() {
     assert!(ji * 20.0 < pd, "the feedforward must matter: {ji} vs {pd}");
 }
 
+/// On flexible joints the joint impedance takes the LWR's joint torque feedback on its whole
+/// output, feedforward included: `s u + (1 - s) tau_J - D_s tau_J_dot`, with `tau_J` and its
+/// rate from the measured motor and link sides (14).
+#[test]
+fn joint_impedance_torque_feedback_on_flexible_joints() {
+    use collisense_sim::{Controller, JointImpedance};
+    let robot = lwr4();
+    let k = JointParams::<N>::from_profile(&robot.profile_or_rigid()).stiffness;
+    let model = robot.model.clone();
+    let law = |feedback: (f64, f64)| JointImpedance::<N> {
+        stiffness: V::from_element(800.0),
+        damping: V::from_element(40.0),
+        flexible: Some(k),
+        torque_feedback: feedback,
+    };
+    let q = v(BENT);
+    let x = SimState {
+        q,
+        qd: v([0.1, -0.2, 0.3, 0.1, -0.1, 0.2, 0.3]),
+        theta: q + V::from_element(2e-3),
+        theta_dot: v([0.2, -0.1, 0.3, 0.0, -0.2, 0.1, 0.4]),
+    };
+    let desired = (
+        q + V::from_element(0.01),
+        V::from_element(0.1),
+        V::from_element(0.5),
+    );
+    let mut ws = Workspace::<N>::new();
+    let u = law((1.0, 0.0)).torque(&model, &mut ws, 0.0, &x, &desired);
+    let fed = law((4.0, 0.05)).torque(&model, &mut ws, 0.0, &x, &desired);
+    let tau_j = (x.theta - x.q).component_mul(&k);
+    let tau_j_dot = (x.theta_dot - x.qd).component_mul(&k);
+    let expected = u * 4.0 - tau_j * 3.0 - tau_j_dot * 0.05;
+    let diff = (fed - expected).amax() / expected.amax();
+    println!("joint impedance torque feedback: {diff:.1e} relative");
+    // The same arithmetic in another order: rounding only.
+    assert!(diff < 1e-12, "torque feedback off by {diff} relative");
+}
+
 /// Joint impedance is a joint-space spring: a constant external joint torque (a scripted
 /// load) deflects the arm at rest by exactly `K^-1 tau_ext` per joint, gravity being
 /// compensated at the actual `q` and the feedforward vanishing at rest.
