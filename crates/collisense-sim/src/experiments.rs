@@ -281,6 +281,20 @@ pub fn fig07(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     Ok(r)
 }
 
+/// The value of effect `key` in a list of `(effect, max |mu_2|)` (0 if absent).
+fn effect_value(list: &[(&str, f64)], key: &str) -> f64 {
+    list.iter().find(|r| r.0 == key).map_or(0.0, |r| r.1)
+}
+
+/// The 1-based rank of effect `key` in a list sorted by decreasing size, among the
+/// noise-free effects (Fig. 8 is simulated without noise); 99 if absent.
+fn noise_free_rank(list: &[(&str, f64)], key: &str) -> f64 {
+    list.iter()
+        .filter(|r| r.0 != "torque_noise")
+        .position(|r| r.0 == key)
+        .map_or(99.0, |p| (p + 1) as f64)
+}
+
 /// [Fig. 8] Each effect alone on mu_2.
 pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     let mut ranked = Vec::new();
@@ -305,14 +319,8 @@ pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     let ideal_from_start = max_abs_over(&ideal_run, 0.0, 4.0, |x| x.outputs[0].mu[1]);
     ranked.sort_by(|a, b| b.1.total_cmp(&a.1));
     from_start.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let start_of = |key: &str| from_start.iter().find(|r| r.0 == key).map_or(0.0, |r| r.1);
-    let start_rank_of = |key: &str| {
-        from_start
-            .iter()
-            .filter(|r| r.0 != "torque_noise")
-            .position(|r| r.0 == key)
-            .map_or(99.0, |p| (p + 1) as f64)
-    };
+    let start_of = |key: &str| effect_value(&from_start, key);
+    let start_rank_of = |key: &str| noise_free_rank(&from_start, key);
     let mut r = Report {
         id: "fig08".into(),
         title: "Fig. 8: each nonideality alone on mu_2 (link momentum observer, K_O = 25)".into(),
@@ -353,7 +361,7 @@ pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     // A first-order filter of time constant T_f errs like a delay of T_f on signals well
     // below its corner, so the tau_J filter follows the tau_J delay at about T_f / T_d of its
     // size; it passes the ripple only if the delay costs that much more.
-    let value = |key: &str| ranked.iter().find(|r| r.0 == key).map_or(0.0, |r| r.1);
+    let value = |key: &str| effect_value(&ranked, key);
     let (filter, delay) = (value("torque_filter"), value("torque_delay"));
     let t_ratio =
         1.0 / (core::f64::consts::TAU * spec.joint_torque_filter_hz * spec.joint_torque_delay);
@@ -371,17 +379,7 @@ pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
             start_of("torque_filter") / start_of("torque_delay")
         ),
     ]));
-    let noise_free: Vec<&str> = ranked
-        .iter()
-        .map(|r| r.0)
-        .filter(|n| *n != "torque_noise")
-        .collect();
-    let rank_of = |key: &str| {
-        noise_free
-            .iter()
-            .position(|n| *n == key)
-            .map_or(99.0, |p| (p + 1) as f64)
-    };
+    let rank_of = |key: &str| noise_free_rank(&ranked, key);
     for key in ["torque_filter", "velocity_differentiation", "torque_delay"] {
         r.metric(&format!("rank_{key}"), rank_of(key));
         r.metric(&format!("from_start_rank_{key}"), start_rank_of(key));

@@ -751,12 +751,25 @@ impl<const N: usize> Runner<N> {
                 "must be >= 1 (1: no joint torque feedback)".into(),
             ));
         }
-        if !(c.torque_damping.is_finite() && c.torque_damping >= 0.0) {
-            return Err(err(
-                file,
-                "[controller] torque_damping",
-                "must be >= 0".into(),
-            ));
+        // Every other gain of any controller: finite and >= 0 (zeta = nan or a negative
+        // stiffness would give NaN or pushing gains).
+        let none = [0.0; 0];
+        for (key, v) in [
+            ("omega", &[c.omega][..]),
+            ("zeta", &[c.zeta]),
+            ("null_damping", &[c.null_damping]),
+            ("torque_damping", &[c.torque_damping]),
+            ("stiffness", c.stiffness.as_ref().map_or(&none[..], |v| v)),
+            ("damping", c.damping.as_ref().map_or(&none[..], |v| v)),
+            ("rotational", c.rotational.as_ref().map_or(&none[..], |v| v)),
+        ] {
+            if v.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+                return Err(err(
+                    file,
+                    &format!("[controller] {key}"),
+                    "must be finite and >= 0".into(),
+                ));
+            }
         }
         // The inertia each joint's gains are scaled by: the link side's diagonal of M(q0)
         // plus the motor's B, which the rigid model already carries as armature.
@@ -841,33 +854,6 @@ impl<const N: usize> Runner<N> {
                     (x, v)
                 };
                 let k = c.stiffness.unwrap_or([1500.0; 3]);
-                let valid = |v: &[f64]| v.iter().all(|x| x.is_finite() && *x >= 0.0);
-                for (key, v) in [
-                    ("stiffness", c.stiffness.map(|v| v.to_vec())),
-                    ("damping", c.damping.map(|v| v.to_vec())),
-                    ("rotational", c.rotational.map(|v| v.to_vec())),
-                ] {
-                    if v.is_some_and(|v| !valid(&v)) {
-                        return Err(err(
-                            file,
-                            &format!("[controller] {key}"),
-                            "must be finite and >= 0".into(),
-                        ));
-                    }
-                }
-                for (key, v) in [
-                    ("omega", c.omega),
-                    ("zeta", c.zeta),
-                    ("null_damping", c.null_damping),
-                ] {
-                    if !(v.is_finite() && v >= 0.0) {
-                        return Err(err(
-                            file,
-                            &format!("[controller] {key}"),
-                            "must be finite and >= 0".into(),
-                        ));
-                    }
-                }
                 let kr = c.rotational.map_or(100.0, |r| r[0]);
                 let defaults = default_cartesian_damping(
                     &true_model,

@@ -1422,6 +1422,11 @@ fn scenario_errors_name_the_offending_key() {
             "must be finite and >= 0",
         ),
         (
+            format!("{base}[controller]\nkind = \"pd_gravity\"\nomega = -3.0\n"),
+            "[controller] omega",
+            "must be finite and >= 0",
+        ),
+        (
             format!("sample_rate = 1e9\n{base}{ctl}"),
             "sample_rate",
             "at most 64000 Hz",
