@@ -144,6 +144,7 @@ fn config(isolation: bool, wrench: bool, threshold: f64) -> MonitorConfig {
         isolation,
         wrench_link: wrench.then(|| "panda_link8".into()),
         cutoff_hz: 0.0,
+        friction_correction: None,
     }
 }
 

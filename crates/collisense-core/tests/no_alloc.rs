@@ -110,6 +110,15 @@ fn dynamics_hot_paths_do_not_allocate() {
     let mut tube = TorqueTube::new(TorqueSource::Motor, [TubeSample::<7>::default(); 16]);
     let mut ls =
         LinkStateEstimator::new(7, JointVector::<7>::from_element(1e4), 300.0).expect("new");
+    let mut fc = FrictionCorrection::new(
+        7,
+        JointVector::<7>::from_element(0.5),
+        JointVector::<7>::from_element(0.1),
+        0.02,
+        5.0,
+    )
+    .expect("new");
+    let mut fit = FrictionFit::<7>::new(7, 0.05, 5.0).expect("new");
     let thresholds = JointVector::<7>::from_element(0.5);
     let mut detector = Detector::new(
         7,
@@ -176,6 +185,9 @@ fn dynamics_hot_paths_do_not_allocate() {
             tc.step(m, &s).expect("tc");
             tube.step(m, &s).expect("tube");
             ls.step(s.t, &s.q, &s.qd, &s.tau_j).expect("ls");
+            fc.step(s.t, &s.qd).expect("fc");
+            fit.push(s.t, &s.qd, &r).expect("fit");
+            let _ = fit.solve();
             detector.step(s.t, &r, &s.qd, &s.qdd);
             calibration.add(&r);
             let _ = detect(7, &r, &thresholds);

@@ -6,9 +6,9 @@ use collisense_core::detection::{Detection, Detector, ThresholdPolicy};
 use collisense_core::identification::{DampingConfig, WrenchEstimate, virtual_wrist_sensor};
 use collisense_core::isolation::{Isolation, LinkSurface, isolate};
 use collisense_core::monitor::{
-    AbsoluteTorque, Acceleration, DirectEstimation, EnergyForm, EnergyObserver, Integration,
-    InverseDynamics, MomentumObserver, MotorFrictionObserver, TorqueChange, TotalMomentumObserver,
-    VelocityObserver,
+    AbsoluteTorque, Acceleration, DirectEstimation, EnergyForm, EnergyObserver, FrictionCorrection,
+    Integration, InverseDynamics, MomentumObserver, MotorFrictionObserver, TorqueChange,
+    TotalMomentumObserver, VelocityObserver,
 };
 use collisense_core::spatial::Transform;
 use collisense_core::{JointState, JointVector, SampleError, TorqueSource, Workspace};
@@ -115,6 +115,43 @@ pub struct MonitorConfig {
     /// Filter cut-off for differentiated signals [Hz] (direct estimation, torque change).
     #[serde(default)]
     pub cutoff_hz: f64,
+    /// A friction model `tau_F^` subtracted from the driving torque (Sec. V), if any.
+    pub friction_correction: Option<FrictionCorrectionConfig>,
+}
+
+/// `friction_correction = { coulomb = 0.5, viscous = 0.0, smoothing = 0.02,
+/// velocity_filter_hz = 5.0 }`: the parameters of [`FrictionCorrection`], per joint or one
+/// for all (from the robot's data sheet, or fitted from a collision-free run with
+/// `collisense_core::monitor::FrictionFit`).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionCorrectionConfig {
+    /// Coulomb levels `F_c` [N m].
+    pub coulomb: PerJoint,
+    /// Viscous coefficients `F_v` [N m s/rad] (default 0).
+    #[serde(default = "zero_per_joint")]
+    pub viscous: PerJoint,
+    /// Smoothing velocity `v_s` of `tanh(v / v_s)` [rad/s].
+    #[serde(default = "default_friction_smoothing")]
+    pub smoothing: f64,
+    /// Low pass on the link velocity the model reads [Hz].
+    #[serde(default = "default_friction_filter_hz")]
+    pub velocity_filter_hz: f64,
+}
+
+fn zero_per_joint() -> PerJoint {
+    PerJoint::Scalar(0.0)
+}
+/// Default smoothing velocity of the friction correction [rad/s]: about twice the noise of a
+/// link velocity differentiated from `q^` (25) at 1 kHz and low-passed at 5 Hz.
+pub const DEFAULT_FRICTION_SMOOTHING: f64 = 0.02;
+/// Default low pass of the friction correction's velocity [Hz].
+pub const DEFAULT_FRICTION_FILTER_HZ: f64 = 5.0;
+fn default_friction_smoothing() -> f64 {
+    DEFAULT_FRICTION_SMOOTHING
+}
+fn default_friction_filter_hz() -> f64 {
+    DEFAULT_FRICTION_FILTER_HZ
 }
 
 fn default_gain() -> PerJoint {
@@ -185,6 +222,7 @@ pub struct Monitor<const N: usize> {
     isolation: bool,
     wrench: Option<(usize, Transform)>,
     gain: JointVector<N>,
+    friction: Option<FrictionCorrection<N>>,
 }
 
 impl<const N: usize> Monitor<N> {
@@ -322,6 +360,23 @@ impl<const N: usize> Monitor<N> {
             }
             None => None,
         };
+        let friction = match &c.friction_correction {
+            Some(f) => Some(
+                FrictionCorrection::new(
+                    n,
+                    f.coulomb
+                        .resolve(n, "friction_correction.coulomb")
+                        .map_err(err)?,
+                    f.viscous
+                        .resolve(n, "friction_correction.viscous")
+                        .map_err(err)?,
+                    f.smoothing,
+                    f.velocity_filter_hz,
+                )
+                .map_err(|e| err(format!("`friction_correction`: {e}")))?,
+            ),
+            None => None,
+        };
         Ok(Monitor {
             name: c.name.clone().unwrap_or_else(|| format!("{:?}", c.method)),
             method: c.method,
@@ -331,6 +386,7 @@ impl<const N: usize> Monitor<N> {
             isolation: c.isolation,
             wrench,
             gain,
+            friction,
         })
     }
 
@@ -357,8 +413,16 @@ impl<const N: usize> Monitor<N> {
         }
     }
 
+    /// The friction correction, if configured.
+    pub fn friction_correction(&self) -> Option<&FrictionCorrection<N>> {
+        self.friction.as_ref()
+    }
+
     /// Forgets the method's state (the next sample initialises it); keeps the latch.
     pub fn reset_observer(&mut self) {
+        if let Some(f) = &mut self.friction {
+            f.reset();
+        }
         match &mut self.core {
             Core::Momentum(o) => o.reset(),
             Core::Velocity(o) => o.reset(),
@@ -389,6 +453,21 @@ impl<const N: usize> Monitor<N> {
         surfaces: &[LinkSurface],
     ) -> Result<MonitorOutput<N>, SampleError> {
         let m = &robot.model;
+        // The friction correction adds to any tau_F^ the sample brings; it advances only when
+        // the method accepts the sample, so a refused sample leaves the monitor untouched.
+        let mut friction = self.friction.clone();
+        let corrected;
+        let s = match &mut friction {
+            Some(f) => {
+                let tau_f = f.step(s.t, &s.qd)?;
+                corrected = JointState {
+                    tau_f: s.tau_f + tau_f,
+                    ..*s
+                };
+                &corrected
+            }
+            None => s,
+        };
         let (mu, scalar) = match &mut self.core {
             Core::Momentum(o) => (*o.step(m, ws, s)?, false),
             Core::Velocity(o) => (*o.step(m, ws, s)?, false),
@@ -400,6 +479,7 @@ impl<const N: usize> Monitor<N> {
             Core::Change(o) => (*o.step(m, s)?, false),
             Core::MotorFriction(o) => (*o.step(m, s)?, false),
         };
+        self.friction = friction;
         let mut out = MonitorOutput {
             mu,
             scalar,

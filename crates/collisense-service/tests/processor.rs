@@ -28,6 +28,7 @@ fn config(threshold: f64) -> MonitorConfig {
         isolation: true,
         wrench_link: None,
         cutoff_hz: 0.0,
+        friction_correction: None,
     }
 }
 

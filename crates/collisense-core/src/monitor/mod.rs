@@ -11,6 +11,8 @@
 mod absolute_torque;
 mod direct_estimation;
 mod energy_observer;
+mod friction_correction;
+mod friction_fit;
 mod inverse_dynamics;
 mod link_state;
 mod momentum_observer;
@@ -24,6 +26,8 @@ mod velocity_observer;
 pub use absolute_torque::AbsoluteTorque;
 pub use direct_estimation::{Acceleration, DirectEstimation};
 pub use energy_observer::{EnergyForm, EnergyObserver};
+pub use friction_correction::FrictionCorrection;
+pub use friction_fit::{FrictionFit, FrictionParameters};
 pub use inverse_dynamics::InverseDynamics;
 pub use link_state::{LinkStateEstimator, estimate_link_position};
 pub use momentum_observer::MomentumObserver;

@@ -1,0 +1,124 @@
+use nalgebra::ComplexField;
+
+use crate::detection::{FilterKind, FirstOrderFilter};
+use crate::error::SampleError;
+use crate::model::JointVector;
+
+use super::time_step;
+
+/// The friction correction `tau_F^` that the survey leaves to the implementation (Sec. V:
+/// "depending on the quality of a possibly implemented friction correction tau_F^ ...
+/// monitoring performance can be improved equally over all the affected methods"): the
+/// Coulomb and viscous part of `tau_F` in (1),
+///
+/// `tau_F,i^ = F_c,i tanh(v_i / v_s) + F_v,i v_i`,
+///
+/// at the link velocity `v` low-passed at `velocity_filter_hz`. The low pass keeps the sign
+/// of slow joints out of the velocity estimate's noise (differentiating `q^ = theta -
+/// K_J^-1 tau_J` (25) at 1 kHz turns 0.3 N m of `tau_J` noise into about 0.1 rad/s on a
+/// 2000 N m/rad joint); the `tanh` with smoothing velocity `v_s` fades the Coulomb term out
+/// where the sign is unknown (at rest, where stiction may hold any torque up to the
+/// breakaway level). Fill [`super::JointState::tau_f`] with the result, and every method
+/// subtracts it from its driving torque. Fixed cost, no allocation.
+#[derive(Clone, Debug)]
+pub struct FrictionCorrection<const N: usize> {
+    n: usize,
+    coulomb: JointVector<N>,
+    viscous: JointVector<N>,
+    smoothing: f64,
+    filter: FirstOrderFilter<N>,
+    last_t: Option<f64>,
+    out: JointVector<N>,
+}
+
+impl<const N: usize> FrictionCorrection<N> {
+    /// For `n` joints with Coulomb levels `F_c` [N m] and viscous coefficients `F_v`
+    /// [N m s/rad] (finite and >= 0: friction dissipates, `tau_F qd >= 0` in (1)), the
+    /// smoothing velocity `v_s` [rad/s] (> 0) and the velocity low pass [Hz] (> 0).
+    pub fn new(
+        n: usize,
+        coulomb: JointVector<N>,
+        viscous: JointVector<N>,
+        smoothing: f64,
+        velocity_filter_hz: f64,
+    ) -> Result<Self, SampleError> {
+        if n > N {
+            return Err(SampleError::BadParameter {
+                what: "more joints than the capacity",
+            });
+        }
+        for i in 0..n {
+            if !(coulomb[i].is_finite() && coulomb[i] >= 0.0) {
+                return Err(SampleError::BadParameter {
+                    what: "Coulomb friction must be finite and >= 0",
+                });
+            }
+            if !(viscous[i].is_finite() && viscous[i] >= 0.0) {
+                return Err(SampleError::BadParameter {
+                    what: "viscous friction must be finite and >= 0",
+                });
+            }
+        }
+        if !(smoothing.is_finite() && smoothing > 0.0) {
+            return Err(SampleError::BadParameter {
+                what: "friction smoothing velocity must be finite and > 0",
+            });
+        }
+        if !(velocity_filter_hz.is_finite() && velocity_filter_hz > 0.0) {
+            return Err(SampleError::BadParameter {
+                what: "friction velocity filter must be finite and > 0 Hz",
+            });
+        }
+        Ok(FrictionCorrection {
+            n,
+            coulomb,
+            viscous,
+            smoothing,
+            filter: FirstOrderFilter::new(FilterKind::LowPass, velocity_filter_hz),
+            last_t: None,
+            out: JointVector::zeros(),
+        })
+    }
+
+    /// The Coulomb levels `F_c`.
+    pub fn coulomb(&self) -> &JointVector<N> {
+        &self.coulomb
+    }
+
+    /// The viscous coefficients `F_v`.
+    pub fn viscous(&self) -> &JointVector<N> {
+        &self.viscous
+    }
+
+    /// Forgets the velocity filter (the next sample initialises it).
+    pub fn reset(&mut self) {
+        self.filter.reset();
+        self.last_t = None;
+    }
+
+    /// Consumes the link velocity `qd` at time `t` and returns `tau_F^`. A non-finite
+    /// velocity or a time that does not advance is refused and leaves the state untouched.
+    pub fn step(&mut self, t: f64, qd: &JointVector<N>) -> Result<&JointVector<N>, SampleError> {
+        let n = self.n;
+        for i in 0..n {
+            if !qd[i].is_finite() {
+                return Err(SampleError::NonFinite {
+                    what: "qd",
+                    joint: i,
+                });
+            }
+        }
+        let dt = match self.last_t {
+            Some(t0) => time_step(t0, t)?,
+            None if t.is_finite() => 0.0,
+            None => return Err(SampleError::BadTime { dt: t }),
+        };
+        self.last_t = Some(t);
+        let v = *self.filter.step(n, qd, dt);
+        for i in 0..n {
+            self.out[i] = self.coulomb[i] * ComplexField::tanh(v[i] / self.smoothing)
+                + self.viscous[i] * v[i];
+        }
+        Ok(&self.out)
+    }
+}

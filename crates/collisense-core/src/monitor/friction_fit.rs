@@ -1,0 +1,165 @@
+use nalgebra::ComplexField;
+
+use crate::detection::{FilterKind, FirstOrderFilter};
+use crate::error::SampleError;
+use crate::model::JointVector;
+
+use super::time_step;
+
+/// Identifies the parameters of a [`super::FrictionCorrection`] from a collision-free run.
+///
+/// In free motion an observer's residual converges to the unmodelled joint torques; with
+/// no correction those are the friction, `mu -> -tau_F` ((44) with `tau_ext = 0` and the
+/// friction left out of the model). Per joint this fits, by least squares,
+///
+/// `-mu_i = F_c,i sgn(v_i) + F_v,i v_i`
+///
+/// over the samples where the link velocity `v` (low-passed at `velocity_filter_hz`, as the
+/// correction sees it) is at least `min_speed`; slower samples are skipped, since the sign
+/// is uncertain there and stiction may hold any torque. The sums are accumulated in place:
+/// fixed cost per sample, no allocation, any run length.
+#[derive(Clone, Debug)]
+pub struct FrictionFit<const N: usize> {
+    n: usize,
+    min_speed: f64,
+    filter: FirstOrderFilter<N>,
+    last_t: Option<f64>,
+    // Per joint: sum 1, sum |v| (= sum sgn(v) v), sum v^2, sum -mu sgn(v), sum -mu v, sum mu^2.
+    count: [usize; N],
+    s_abs: [f64; N],
+    s_vv: [f64; N],
+    b_c: [f64; N],
+    b_v: [f64; N],
+    s_yy: [f64; N],
+}
+
+/// The fitted friction per joint.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrictionParameters<const N: usize> {
+    /// Coulomb levels `F_c` [N m] (clamped at 0).
+    pub coulomb: JointVector<N>,
+    /// Viscous coefficients `F_v` [N m s/rad] (clamped at 0).
+    pub viscous: JointVector<N>,
+    /// Samples used per joint.
+    pub samples: [usize; N],
+    /// Root mean square of the fit's residual per joint [N m] (what the model does not
+    /// explain: sensor effects, model errors, stiction transients).
+    pub rms: JointVector<N>,
+}
+
+impl<const N: usize> FrictionFit<N> {
+    /// For `n` joints, skipping samples slower than `min_speed` [rad/s] (> 0), with the
+    /// velocity low-passed at `velocity_filter_hz` (> 0).
+    pub fn new(n: usize, min_speed: f64, velocity_filter_hz: f64) -> Result<Self, SampleError> {
+        if n > N {
+            return Err(SampleError::BadParameter {
+                what: "more joints than the capacity",
+            });
+        }
+        if !(min_speed.is_finite() && min_speed > 0.0) {
+            return Err(SampleError::BadParameter {
+                what: "friction fit minimum speed must be finite and > 0",
+            });
+        }
+        if !(velocity_filter_hz.is_finite() && velocity_filter_hz > 0.0) {
+            return Err(SampleError::BadParameter {
+                what: "friction velocity filter must be finite and > 0 Hz",
+            });
+        }
+        Ok(FrictionFit {
+            n,
+            min_speed,
+            filter: FirstOrderFilter::new(FilterKind::LowPass, velocity_filter_hz),
+            last_t: None,
+            count: [0; N],
+            s_abs: [0.0; N],
+            s_vv: [0.0; N],
+            b_c: [0.0; N],
+            b_v: [0.0; N],
+            s_yy: [0.0; N],
+        })
+    }
+
+    /// Adds one sample: time, link velocity `qd` and the residual `mu` of an observer run
+    /// without friction correction. Non-finite values or a time that does not advance are
+    /// refused and leave the fit untouched.
+    pub fn push(
+        &mut self,
+        t: f64,
+        qd: &JointVector<N>,
+        mu: &JointVector<N>,
+    ) -> Result<(), SampleError> {
+        let n = self.n;
+        for i in 0..n {
+            if !qd[i].is_finite() {
+                return Err(SampleError::NonFinite {
+                    what: "qd",
+                    joint: i,
+                });
+            }
+            if !mu[i].is_finite() {
+                return Err(SampleError::NonFinite {
+                    what: "mu",
+                    joint: i,
+                });
+            }
+        }
+        let dt = match self.last_t {
+            Some(t0) => time_step(t0, t)?,
+            None if t.is_finite() => 0.0,
+            None => return Err(SampleError::BadTime { dt: t }),
+        };
+        self.last_t = Some(t);
+        let v = *self.filter.step(n, qd, dt);
+        for i in 0..n {
+            if v[i].abs() < self.min_speed {
+                continue;
+            }
+            let (sgn, y) = (v[i].signum(), -mu[i]);
+            self.count[i] += 1;
+            self.s_abs[i] += v[i].abs();
+            self.s_vv[i] += v[i] * v[i];
+            self.b_c[i] += y * sgn;
+            self.b_v[i] += y * v[i];
+            self.s_yy[i] += y * y;
+        }
+        Ok(())
+    }
+
+    /// Solves the fit. A joint with no usable sample gets zero friction; one whose speeds
+    /// hardly varied (the two regressors collinear) gets a Coulomb level only.
+    pub fn solve(&self) -> FrictionParameters<N> {
+        let mut p = FrictionParameters {
+            coulomb: JointVector::zeros(),
+            viscous: JointVector::zeros(),
+            samples: self.count,
+            rms: JointVector::zeros(),
+        };
+        for i in 0..self.n {
+            let k = self.count[i] as f64;
+            if self.count[i] == 0 {
+                continue;
+            }
+            // Normal equations [[k, s_abs], [s_abs, s_vv]] (F_c, F_v) = (b_c, b_v).
+            let det = k * self.s_vv[i] - self.s_abs[i] * self.s_abs[i];
+            let (fc, fv) = if det > 1e-9 * k * self.s_vv[i] {
+                (
+                    (self.s_vv[i] * self.b_c[i] - self.s_abs[i] * self.b_v[i]) / det,
+                    (k * self.b_v[i] - self.s_abs[i] * self.b_c[i]) / det,
+                )
+            } else {
+                (self.b_c[i] / k, 0.0)
+            };
+            let (fc, fv) = (fc.max(0.0), fv.max(0.0));
+            p.coulomb[i] = fc;
+            p.viscous[i] = fv;
+            // sum (y - fc sgn - fv v)^2 from the sums, for the clamped values too.
+            let sq = self.s_yy[i] - 2.0 * (fc * self.b_c[i] + fv * self.b_v[i])
+                + fc * fc * k
+                + 2.0 * fc * fv * self.s_abs[i]
+                + fv * fv * self.s_vv[i];
+            p.rms[i] = ComplexField::sqrt(sq.max(0.0) / k);
+        }
+        p
+    }
+}

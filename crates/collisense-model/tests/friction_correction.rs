@@ -1,0 +1,83 @@
+//! A monitor's `friction_correction`: the configured law is subtracted from the driving
+//! torque, so a joint sliding against exactly that friction leaves no residual, while the
+//! same monitor without it reads the friction; a refused sample leaves the correction's
+//! state untouched.
+
+use std::path::Path;
+
+use collisense_core::{JointState, JointVector, Workspace, dynamics};
+use collisense_model::Robot;
+use collisense_model::monitors::{Monitor, MonitorsFile};
+
+const N: usize = 2;
+
+fn robot() -> Robot<N> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/robots");
+    Robot::<N>::from_urdf(
+        dir.join("planar_2r.urdf"),
+        Some(&dir.join("planar_2r.profile.toml")),
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn monitor(robot: &Robot<N>, extra: &str) -> Monitor<N> {
+    let text = format!("[[monitor]]\nmethod = \"momentum_observer\"\ngain = 50.0\n{extra}");
+    let f = MonitorsFile::from_str_named(&text, "inline").unwrap_or_else(|e| panic!("{e}"));
+    Monitor::new(robot, &f.monitor[0], "inline", 0).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Constant joint velocities (0.3, -0.2 rad/s) driven by `rnea(q, qd, 0)` plus the friction
+/// `0.5 sgn(qd) + 0.1 qd`: the corrected residual stays at zero, the uncorrected one settles
+/// at minus the friction.
+#[test]
+fn corrected_residual_ignores_the_modelled_friction() {
+    let r = robot();
+    let law = "friction_correction = { coulomb = 0.5, viscous = 0.1, smoothing = 0.001 }\n";
+    let (mut with, mut without) = (monitor(&r, law), monitor(&r, ""));
+    let qd = JointVector::<N>::new(0.3, -0.2);
+    let friction = qd.map(|v| 0.5 * v.signum() + 0.1 * v);
+    let mut ws = Workspace::<N>::new();
+    let (mut a, mut b) = (JointVector::<N>::zeros(), JointVector::<N>::zeros());
+    for k in 0..2000 {
+        let t = k as f64 * 1e-3;
+        let q = JointVector::<N>::new(0.1, 0.4) + qd * t;
+        let tau = *dynamics::rnea(&r.model, &mut ws, &q, &qd, &JointVector::zeros()) + friction;
+        let s = JointState::rigid(t, q, qd, tau);
+        a = with.step(&r, &mut ws, &s, &[]).unwrap().mu;
+        b = without.step(&r, &mut ws, &s, &[]).unwrap().mu;
+    }
+    // The velocity low pass starts at the first sample, so the law holds exactly from there;
+    // the trapezoidal integration of the smooth motion leaves 1e-6.
+    assert!(a.amax() < 1e-5, "corrected residual {a:?}");
+    assert!(
+        (b + friction).amax() < 1e-5,
+        "uncorrected {b:?}, friction {friction:?}"
+    );
+    assert!(with.friction_correction().is_some() && without.friction_correction().is_none());
+    // A refused sample (NaN torque) does not advance the correction: the next good sample
+    // gives what a twin that never saw the bad one gives.
+    let mut twin = monitor(&r, law);
+    let q = JointVector::<N>::new(0.1, 0.4);
+    let good = |t: f64| {
+        let q = q + qd * t;
+        let tau = *dynamics::rnea(
+            &r.model,
+            &mut Workspace::<N>::new(),
+            &q,
+            &qd,
+            &JointVector::zeros(),
+        ) + friction;
+        JointState::rigid(t, q, qd, tau)
+    };
+    let mut m = monitor(&r, law);
+    for mon in [&mut m, &mut twin] {
+        mon.step(&r, &mut ws, &good(0.0), &[]).unwrap();
+    }
+    let mut bad = good(1e-3);
+    bad.qd[1] = 0.9;
+    bad.tau_m[0] = f64::NAN;
+    assert!(m.step(&r, &mut ws, &bad, &[]).is_err());
+    let x = m.step(&r, &mut ws, &good(1e-3), &[]).unwrap().mu;
+    let y = twin.step(&r, &mut ws, &good(1e-3), &[]).unwrap().mu;
+    assert_eq!(x, y);
+}
