@@ -89,7 +89,11 @@ def main() -> int:
     latest = None
     answers = 0
     detections = 0
-    follow_up = None  # seq 50 ms after the detection: the isolation has settled by then
+    # For 50 ms after the detection, the deepest link the isolation (58) names: a short impact
+    # flags the joints near the base first, and the residual decays once the contact is over,
+    # so a single later sample can miss the deepest flagged joint.
+    follow_up = None
+    deepest = None
     end = time.monotonic() + args.seconds
     try:
         while time.monotonic() < end:
@@ -99,9 +103,17 @@ def main() -> int:
                 latest = MonitorOutput.from_buffer_copy(sample.payload().contents)
                 answers += 1
                 del sample
-                if follow_up is not None and latest.seq >= follow_up:
-                    print(f"  50 ms later: link {latest.contact_link.decode() or '-'}, force {[round(f, 1) for f in latest.force]} N", flush=True)
-                    follow_up = None
+                if follow_up is not None:
+                    if latest.contact_body >= 0 and (deepest is None or latest.contact_body > deepest.contact_body):
+                        deepest = latest
+                    if latest.seq >= follow_up:
+                        if deepest is None:
+                            print("  within 50 ms: no link isolated", flush=True)
+                        else:
+                            link = deepest.contact_link.decode() or "-"
+                            force = [round(f, 1) for f in deepest.force]
+                            print(f"  within 50 ms: deepest link {link} (seq {deepest.seq}), force {force} N", flush=True)
+                        follow_up = None
             if any(e.id.as_value == EVENT_COLLISION for e in events) and latest is not None:
                 detections += 1
                 joints = [i + 1 for i in range(latest.dof) if latest.collision_joints >> i & 1]
@@ -112,6 +124,7 @@ def main() -> int:
                     flush=True,
                 )
                 follow_up = latest.seq + 50
+                deepest = latest if latest.contact_body >= 0 else None
     except KeyboardInterrupt:
         pass
     print(f"{answers} answers, {detections} detections", flush=True)

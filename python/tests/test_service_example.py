@@ -46,7 +46,7 @@ def test_example_sees_the_detection_and_the_link():
     collisions = [l for l in lines if l.startswith("collision:")]
     assert len(collisions) == 1, out
     assert "joints [" in collisions[0]
-    follow = [l for l in lines if "50 ms later" in l]
+    follow = [l for l in lines if "within 50 ms" in l]
     assert follow and "lwr_link_4" in follow[0], out
     answers = int(lines[-1].split()[0])
     assert answers == 2601, out

@@ -4,7 +4,7 @@
 
 use collisense_core::{JointVector, Model, Workspace, dynamics, linalg};
 use collisense_model::Profile;
-use nalgebra::SMatrix;
+use nalgebra::{Cholesky, Const, SMatrix};
 
 use crate::friction::{FrictionModel, implicit_impulse};
 
@@ -151,6 +151,14 @@ pub fn no_load<const N: usize>(
     JointVector::zeros()
 }
 
+/// `M(q)` at `at` for the friction impulse, and its Cholesky factor.
+#[derive(Clone, Debug)]
+struct FrictionInertia<const N: usize> {
+    at: JointVector<N>,
+    m: SMatrix<f64, N, N>,
+    cholesky: Option<Cholesky<f64, Const<N>>>,
+}
+
 /// A simulated robot: the true model, its joint parameters and the state.
 #[derive(Clone, Debug)]
 pub struct Simulator<const N: usize> {
@@ -168,7 +176,11 @@ pub struct Simulator<const N: usize> {
     /// Links that ended the last step stuck by friction.
     stuck: [bool; N],
     /// `M(q)` for the friction impulse and the `q` it was computed at.
-    friction_inertia: Option<(JointVector<N>, SMatrix<f64, N, N>)>,
+    /// with its Cholesky factor (unused slots padded with 1 on the diagonal), if positive definite.
+    friction_inertia: Option<FrictionInertia<N>>,
+    /// The friction torques of the last step (link side `tau_F,q`, motor side
+    /// `tau_F,theta`), carried as constant torques into the next step's RK4 stages.
+    carried: (JointVector<N>, JointVector<N>),
 }
 
 /// How far [rad] `q` may move before the inertia of the friction impulse is recomputed: it
@@ -189,6 +201,7 @@ impl<const N: usize> Simulator<N> {
             ws: Workspace::new(),
             stuck: [false; N],
             friction_inertia: None,
+            carried: (JointVector::zeros(), JointVector::zeros()),
         }
     }
 
@@ -206,6 +219,7 @@ impl<const N: usize> Simulator<N> {
     /// joint torques hold gravity: `theta = q + K_J^-1 g(q)`.
     pub fn settle_at(&mut self, q: JointVector<N>) {
         self.state = SimState::at_rest(q);
+        self.carried = (JointVector::zeros(), JointVector::zeros());
         if self.flexible {
             let g = *dynamics::gravity(&self.model, &mut self.ws, &q);
             for i in 0..self.model.dof() {
@@ -237,15 +251,16 @@ impl<const N: usize> Simulator<N> {
         let mut link_tau = JointVector::<N>::zeros();
         let mut theta_ddot = JointVector::<N>::zeros();
         let tau_j = self.joint_torque(x);
-        // Friction is left out here and applied by `apply_friction` after the step.
+        // Friction enters as the last step's torques, held; `apply_friction` corrects them.
+        let (f_q, f_theta) = self.carried;
         for i in 0..n {
             if self.flexible {
                 // (13): M qdd + n = tau_J + tau_ext - tau_F,q ; (15): B thetadd = tau_m - tau_J - tau_F,theta
-                link_tau[i] = tau_j[i] + tau_ext[i];
-                theta_ddot[i] = (tau_m[i] - tau_j[i]) / self.params.motor_inertia[i];
+                link_tau[i] = tau_j[i] + tau_ext[i] - f_q[i];
+                theta_ddot[i] = (tau_m[i] - tau_j[i] - f_theta[i]) / self.params.motor_inertia[i];
             } else {
                 // (5): M qdd + n + tau_F = tau_m + tau_ext
-                link_tau[i] = tau_m[i] + tau_ext[i];
+                link_tau[i] = tau_m[i] + tau_ext[i] - f_q[i];
             }
         }
         let qdd = *dynamics::aba(&self.model, &mut self.ws, &x.q, &x.qd, &link_tau);
@@ -268,9 +283,11 @@ impl<const N: usize> Simulator<N> {
     }
 
     /// Advances by `dt` with the motor torque `tau_m` held (zero-order hold) and the external
-    /// torque `load` evaluated at every RK4 stage; then friction acts as one backward-Euler
-    /// impulse ([`crate::friction::implicit_impulse`]). Returns the link acceleration at the
-    /// start (with the step's friction as a constant torque).
+    /// torque `load` evaluated at every RK4 stage. Friction acts as a constant torque over the
+    /// step, solved implicitly (backward Euler, [`crate::friction::implicit_impulse`]): the
+    /// RK4 stages carry the last step's friction torques, and an impulse at the end corrects
+    /// them to this step's. Returns the link acceleration at the start (with the step's
+    /// friction as a constant torque).
     pub fn step(
         &mut self,
         dt: f64,
@@ -314,23 +331,34 @@ impl<const N: usize> Simulator<N> {
     /// -lambda`. Link side, coupled through the inertia: `M(q0) (qd - qd*) = -lambda` with, per
     /// joint, either sticking (`qd_i = 0`, `|lambda_i| <= h (F_c + F_s)`) or sliding
     /// (`lambda_i = h tau_F(qd_i)`, the Stribeck excess taken at `qd*_i`), found by
-    /// [`Simulator::link_friction_velocity`]. Positions move by `h/2` times the velocity change
-    /// (a constant torque over the step), and a link at rest that ends the step stuck keeps
-    /// its position (exact for sticking; the half-step rule is exact only for a constant
-    /// acceleration, and would let a stuck light link creep). Returns the link acceleration the friction caused, `(qd - qd*) / h`.
+    /// [`Simulator::link_friction_velocity`]. Here `qd*` is the velocity without friction:
+    /// the RK4 step already applied the carried torques, so they are taken out of `x` first,
+    /// and only the difference `lambda - h tau_carried` acts as an impulse. (Applying the
+    /// whole friction as an impulse after the stages is only first order in the step: on a
+    /// light wrist link whose spring mode the step resolves at `omega_J h = 2`, the sampled
+    /// joint torque then carried 0.38 of a 0.5 N m sliding friction; carried, it carries all
+    /// of it.) Positions move by `h/2` times the correction's velocity change (a constant
+    /// torque over the step), and a link at rest that ends the step stuck keeps its position
+    /// (exact for sticking; the half-step rule is exact only for a constant acceleration, and
+    /// would let a stuck light link creep). The lambdas are carried into the next step.
+    /// Returns the link acceleration the correction caused.
     fn apply_friction(&mut self, x0: &SimState<N>, x: &mut SimState<N>, h: f64) -> JointVector<N> {
         let n = self.model.dof();
+        let (carried_q, carried_theta) = self.carried;
         if self.flexible {
             for i in 0..n {
                 let f = &self.params.motor_friction[i];
-                if f.is_zero() {
-                    continue;
-                }
                 let w = 1.0 / self.params.motor_inertia[i];
-                let v_free = x.theta_dot[i];
-                let l = implicit_impulse(v_free, w, h, f.level(v_free), f.viscous);
-                x.theta_dot[i] -= w * l;
-                x.theta[i] -= 0.5 * h * w * l;
+                let v_free = x.theta_dot[i] + w * h * carried_theta[i];
+                let l = if f.is_zero() {
+                    0.0
+                } else {
+                    implicit_impulse(v_free, w, h, f.level(v_free), f.viscous)
+                };
+                let correction = l - h * carried_theta[i];
+                x.theta_dot[i] -= w * correction;
+                x.theta[i] -= 0.5 * h * w * correction;
+                self.carried.1[i] = l / h;
             }
         }
         let laws: [[FrictionModel; 2]; N] = core::array::from_fn(|i| {
@@ -347,15 +375,24 @@ impl<const N: usize> Simulator<N> {
             };
             [link, motor]
         });
-        if laws.iter().all(|[a, b]| a.is_zero() && b.is_zero()) {
+        let carried_any = carried_q.iter().any(|c| *c != 0.0);
+        if laws.iter().all(|[a, b]| a.is_zero() && b.is_zero()) && !carried_any {
             self.stuck = [false; N];
             return JointVector::zeros();
         }
-        let v_star = x.qd;
+        let cache = self.friction_inertia_cached(&x0.q);
+        let m = cache.m;
+        let v_after = x.qd;
+        // The velocity without this step's friction: add back what the carried torques took.
+        let v_star = match (&cache.cholesky, carried_any) {
+            (Some(c), true) => v_after + c.solve(&(carried_q * h)),
+            _ => v_after,
+        };
         let Some((v, stuck)) = self.link_friction_velocity(&x0.q, &v_star, &laws, h) else {
+            self.carried.0 = JointVector::zeros();
             return JointVector::zeros();
         };
-        let dv = v_star - v;
+        let dv = v_after - v;
         x.qd = v;
         x.q -= dv * (0.5 * h);
         // A link at rest at the start that ends stuck has not moved.
@@ -365,6 +402,11 @@ impl<const N: usize> Simulator<N> {
             }
         }
         self.stuck = stuck;
+        // lambda = M (v* - v), carried as the torque lambda / h.
+        self.carried.0 = m * (v_star - v) / h;
+        for i in n..N {
+            self.carried.0[i] = 0.0;
+        }
         -dv / h
     }
 
@@ -456,14 +498,30 @@ impl<const N: usize> Simulator<N> {
 
     /// `M(q)` as last computed within [`FRICTION_INERTIA_TOLERANCE`] of `q`, else anew.
     fn friction_inertia(&mut self, q: &JointVector<N>) -> SMatrix<f64, N, N> {
-        if let Some((at, m)) = &self.friction_inertia {
-            if (q - at).amax() <= FRICTION_INERTIA_TOLERANCE {
-                return *m;
-            }
+        self.friction_inertia_cached(q).m
+    }
+
+    /// The cache entry for `q` (recomputed beyond [`FRICTION_INERTIA_TOLERANCE`]).
+    fn friction_inertia_cached(&mut self, q: &JointVector<N>) -> &FrictionInertia<N> {
+        let fresh = match &self.friction_inertia {
+            Some(c) => (q - c.at).amax() <= FRICTION_INERTIA_TOLERANCE,
+            None => false,
+        };
+        if !fresh {
+            self.friction_inertia = None;
         }
-        let m = *dynamics::crba(&self.model, &mut self.ws, q);
-        self.friction_inertia = Some((*q, m));
-        m
+        self.friction_inertia.get_or_insert_with(|| {
+            let m = *dynamics::crba(&self.model, &mut self.ws, q);
+            let mut padded = m;
+            for i in self.model.dof()..N {
+                padded[(i, i)] = 1.0;
+            }
+            FrictionInertia {
+                at: *q,
+                m,
+                cholesky: padded.cholesky(),
+            }
+        })
     }
 
     /// Mechanical energy of the robot: link kinetic + gravity potential, plus motor kinetic

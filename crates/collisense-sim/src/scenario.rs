@@ -99,6 +99,10 @@ pub struct TrajectorySpec {
     pub phase: Option<Vec<f64>>,
     /// Waypoints `[t, q_1, ..., q_n]`; cartesian: segments `[t_start, t_end, dx, dy, dz]`.
     pub points: Option<Vec<Vec<f64>>>,
+    /// Waypoints: blend time [s] of the velocity steps between straight segments, at most the
+    /// shortest segment; 0 (default) joins the points by rest-to-rest quintics.
+    #[serde(default)]
+    pub blend: f64,
 }
 
 fn default_traj() -> String {
@@ -116,6 +120,7 @@ impl Default for TrajectorySpec {
             omega: None,
             phase: None,
             points: None,
+            blend: 0.0,
         }
     }
 }
@@ -1000,7 +1005,21 @@ impl<const N: usize> Runner<N> {
                         "times must increase".into(),
                     ));
                 }
-                Box::new(Waypoints { points })
+                let shortest = points
+                    .windows(2)
+                    .map(|w| w[1].0 - w[0].0)
+                    .fold(f64::INFINITY, f64::min);
+                if !(t.blend >= 0.0 && t.blend <= shortest) {
+                    return Err(err(
+                        file,
+                        "[trajectory] blend",
+                        format!("must be >= 0 and at most the shortest segment ({shortest} s)"),
+                    ));
+                }
+                Box::new(Waypoints {
+                    points,
+                    blend: t.blend,
+                })
             }
             other => {
                 return Err(err(

@@ -1,5 +1,5 @@
 //! Desired joint trajectories: rest-to-rest quintic (VII-E), per-joint sinusoids (VII-B),
-//! waypoint lists (quintic segments).
+//! waypoint lists (quintic segments, or straight segments with blended velocity steps).
 
 use collisense_core::JointVector;
 
@@ -81,11 +81,64 @@ impl<const N: usize> Trajectory<N> for Sinusoid<N> {
     }
 }
 
-/// Waypoints `(t_k, q_k)` joined by rest-to-rest quintic segments (held after the last).
+/// Waypoints `(t_k, q_k)`, held after the last.
+///
+/// With `blend = 0` they are joined by rest-to-rest quintic segments: the arm stops at each.
+/// With `blend = b > 0` the arm moves at constant joint velocity `v_k = (q_k+1 - q_k) /
+/// (t_k+1 - t_k)` along each segment and never stops on the way: each velocity step happens
+/// over the `b` seconds after `t_k`, as `v = v_k-1 + (v_k - v_k-1) s(u)` with the quintic step
+/// `s(u) = 10u^3 - 15u^4 + 6u^5`, `u = (t - t_k) / b` (acceleration and jerk continuous). The
+/// path is then the straight one delayed by `b/2`: it cuts each corner and comes to rest at the
+/// last point at `t_last + b`. `b` must not exceed the shortest segment.
 #[derive(Clone, Debug)]
 pub struct Waypoints<const N: usize> {
     /// Strictly increasing times with their positions.
     pub points: Vec<(f64, JointVector<N>)>,
+    /// Blend time of the velocity steps [s]; 0 for rest-to-rest segments.
+    pub blend: f64,
+}
+
+/// `S(u) = int_0^u s`, for the quintic step `s`: `2.5u^4 - 3u^5 + u^6` (`S(1) = 1/2`).
+fn quintic_step_integral(u: f64) -> f64 {
+    u * u * u * u * (2.5 - 3.0 * u + u * u)
+}
+
+impl<const N: usize> Waypoints<N> {
+    /// The velocity of the straight segment that starts at point `k` (zero before the first
+    /// and after the last).
+    fn segment_velocity(&self, k: isize) -> JointVector<N> {
+        let pts = &self.points;
+        if k < 0 || k as usize + 1 >= pts.len() {
+            return JointVector::<N>::zeros();
+        }
+        let ((ta, qa), (tb, qb)) = (pts[k as usize], pts[k as usize + 1]);
+        (qb - qa) / (tb - ta)
+    }
+
+    /// The blended straight path (`blend > 0`).
+    fn sample_blended(&self, t: f64) -> (JointVector<N>, JointVector<N>, JointVector<N>) {
+        let (b, pts) = (self.blend, &self.points);
+        let z = JointVector::<N>::zeros();
+        // The corner at or before t: k with t_k <= t (k = -1 before the first point).
+        let k = pts
+            .iter()
+            .rposition(|p| p.0 <= t)
+            .map_or(-1, |k| k as isize);
+        if k < 0 {
+            return (pts[0].1, z, z);
+        }
+        let (tk, qk) = pts[k as usize];
+        let (va, vb) = (self.segment_velocity(k - 1), self.segment_velocity(k));
+        let u = (t - tk) / b;
+        if u < 1.0 {
+            // Inside the blend: the straight path delayed by b/2 starts it at qk - va b/2.
+            let (s, ds, _) = quintic(u);
+            let q = qk - va * (0.5 * b) + (va * u + (vb - va) * quintic_step_integral(u)) * b;
+            (q, va + (vb - va) * s, (vb - va) * (ds / b))
+        } else {
+            (qk + vb * (t - tk - 0.5 * b), vb, z)
+        }
+    }
 }
 
 impl<const N: usize> Trajectory<N> for Waypoints<N> {
@@ -94,6 +147,7 @@ impl<const N: usize> Trajectory<N> for Waypoints<N> {
         match self.points.as_slice() {
             [] => (z, z, z),
             [(_, q)] => (*q, z, z),
+            _ if self.blend > 0.0 => self.sample_blended(t),
             pts => {
                 if t <= pts[0].0 {
                     return (pts[0].1, z, z);

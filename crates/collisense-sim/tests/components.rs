@@ -826,6 +826,7 @@ fn waypoints_pass_through_their_points() {
     ];
     let w = Waypoints::<N> {
         points: pts.clone(),
+        blend: 0.0,
     };
     for (t, p) in &pts {
         let (q, qd, qdd) = w.sample(*t);
@@ -890,6 +891,82 @@ fn sinusoid_starts_at_q0_with_consistent_derivatives() {
     };
     assert!((s.sample(0.0).0 - s.q0).amax() < 1e-15);
     assert_derivatives_consistent(&s, 0.0, 3.0);
+}
+
+/// Waypoints with a blend: constant joint velocity `(q_k+1 - q_k) / (t_k+1 - t_k)` along
+/// each segment, the straight path delayed by `b/2` there, each velocity change inside the
+/// `b` seconds after its waypoint and monotone between the two velocities, never at rest on
+/// the way, at rest on the last point from `t_last + b`, and `(q, qd, qdd)` consistent and
+/// continuous throughout (blend edges included).
+#[test]
+fn blended_waypoints_keep_moving_at_constant_velocity() {
+    let b = 0.3;
+    let pts = vec![
+        (0.0, v(BENT)),
+        (1.0, v([0.2, 0.7, 0.1, -1.0, 0.2, 0.6, 0.3])),
+        (2.0, v([0.3, 0.9, 0.1, -0.8, 0.4, 0.5, 0.7])),
+        (2.5, v([0.2, 1.0, 0.0, -0.8, 0.5, 0.5, 0.9])),
+    ];
+    let w = Waypoints::<N> {
+        points: pts.clone(),
+        blend: b,
+    };
+    let vel = |k: usize| (pts[k + 1].1 - pts[k].1) / (pts[k + 1].0 - pts[k].0);
+    for k in 0..3 {
+        let (ta, tb) = (pts[k].0 + b, pts[k + 1].0);
+        for u in [0.0, 0.3, 0.7, 1.0] {
+            let t = ta + u * (tb - ta);
+            let (q, qd, qdd) = w.sample(t);
+            let straight = pts[k].1 + vel(k) * (t - pts[k].0 - 0.5 * b);
+            assert!(
+                (qd - vel(k)).amax() < 1e-14,
+                "segment {k} at {t}: qd {qd:?}"
+            );
+            assert!(qdd.amax() < 1e-14, "segment {k} at {t}: qdd {qdd:?}");
+            assert!(
+                (q - straight).amax() < 1e-14,
+                "segment {k} off the line at {t}"
+            );
+        }
+    }
+    // Inside each blend the velocity moves monotonically from the one before to the one after.
+    for (k, (tk, _)) in pts.iter().enumerate() {
+        let before = if k == 0 { V::zeros() } else { vel(k - 1) };
+        let after = if k == 3 { V::zeros() } else { vel(k) };
+        let mut prev = before;
+        for j in 0..=100 {
+            let qd = w.sample(tk + b * j as f64 / 100.0).1;
+            for i in 0..N {
+                let (lo, hi) = (before[i].min(after[i]), before[i].max(after[i]));
+                assert!(
+                    qd[i] >= lo - 1e-14 && qd[i] <= hi + 1e-14,
+                    "blend {k} joint {i}"
+                );
+                assert!(
+                    (qd[i] - prev[i]) * (after[i] - before[i]) >= -1e-14,
+                    "not monotone"
+                );
+            }
+            prev = qd;
+        }
+        assert!((prev - after).amax() < 1e-14);
+    }
+    // At rest on the last point from t_last + b; before the first point, at q0.
+    let end = w.sample(2.5 + b);
+    assert!((end.0 - pts[3].1).amax() < 1e-14 && end.1.amax() < 1e-14);
+    assert_eq!(w.sample(9.0), (pts[3].1, V::zeros(), V::zeros()));
+    assert_eq!(w.sample(-1.0), (pts[0].1, V::zeros(), V::zeros()));
+    assert_derivatives_consistent(&w, 0.0, 2.5 + b);
+    // Continuous across the blend edges (a wrong segment or offset would jump by ~0.1 rad).
+    for (t, _) in &pts {
+        for edge in [*t, *t + b] {
+            let (a, c) = (w.sample(edge - 1e-9), w.sample(edge + 1e-9));
+            assert!(
+                (a.0 - c.0).amax() < 1e-8 && (a.1 - c.1).amax() < 1e-6,
+                "jump at {edge}"
+            );
+        }
+    }
 }
 
 /// Central differences of `q` and `qd` over `[a, b]` against `qd` and `qdd`. With h = 1e-5 s
@@ -1464,6 +1541,39 @@ fn scenario_errors_name_the_offending_key() {
             "no link \"wrist\"",
         ),
         (
+            format!(
+                "{base}{ctl}[trajectory]\nkind = \"waypoints\"\nblend = 0.6\npoints = [[0.5, 0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0], [1.0, 0.1, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0]]\n"
+            ),
+            "[trajectory] blend",
+            "at most the shortest segment (0.5 s)",
+        ),
+        (
+            format!("{base}{ctl}[trajectory]\nkind = \"waypoints\"\nblend = -0.1\n"),
+            "[trajectory] blend",
+            "must be >= 0",
+        ),
+        (
+            format!(
+                "{base}{ctl}[[monitor]]\nmethod = \"momentum_observer\"\nfriction_correction = {{ coulomb = [0.5, -0.5, 0.5, 0.5, 0.5, 0.5, 0.5] }}\n"
+            ),
+            "[[monitor]] #1",
+            "Coulomb friction must be finite and >= 0",
+        ),
+        (
+            format!(
+                "{base}{ctl}[[monitor]]\nmethod = \"momentum_observer\"\nfriction_correction = {{ coulomb = 0.5, smoothing = 0.0 }}\n"
+            ),
+            "[[monitor]] #1",
+            "smoothing velocity must be finite and > 0",
+        ),
+        (
+            format!(
+                "{base}{ctl}[[monitor]]\nmethod = \"momentum_observer\"\nfriction_correction = {{ coulomb = [0.5, 0.5] }}\n"
+            ),
+            "[[monitor]] #1",
+            "`friction_correction.coulomb` has 2 entries",
+        ),
+        (
             format!("{base}{ctl}[[obstacles]]\nkind = \"wal\"\n"),
             "[[obstacles]] #1",
             "\"wal\"",
@@ -1622,4 +1732,40 @@ fn sensor_noise_is_reproducible_from_the_seed() {
     // while a Gaussian or a wrong amplitude would be off by 10 % or more.
     assert!(peak > 0.3 * (1.0 - 7.0 / count as f64), "peak {peak}");
     assert!((std / (0.3 / 3f64.sqrt()) - 1.0).abs() < 0.03, "std {std}");
+}
+
+/// The link-side Coulomb friction of a sliding joint reaches the sampled joint torque in
+/// full, also on the LWR's wrist, whose link (9e-5 kg m^2 on 2000 N m/rad, a 750 Hz mode) the
+/// default step resolves only at `omega_J h = 2`: joints 1 and 7 slide at 0.1 rad/s against
+/// 0.5 N m, and the link momentum observer, which sees exactly the unmodelled torques, reads
+/// `mu = -0.5 N m` on both. (Applied as an impulse after the RK4 stages, the friction reached
+/// tau_J at only 0.38 N m on joint 7; the stages now carry the last step's friction torque.)
+#[test]
+fn sliding_link_friction_reaches_the_joint_torque_on_a_light_wrist() {
+    let mut q1 = BENT;
+    q1[0] += 0.4;
+    q1[6] += 0.4;
+    let mut r = runner(&format!(
+        "duration = 3.5\nq0 = {}\n\
+         [controller]\nkind = \"pd_gravity\"\nomega = 20.0\nzeta = 0.9\n\
+         [trajectory]\nkind = \"waypoints\"\nblend = 0.5\npoints = [[4.0, {}]]\n\
+         [effects]\nlink_friction = true\n\
+         [[monitor]]\nmethod = \"momentum_observer\"\ntorque = \"joint\"\ngain = 25.0\n",
+        toml_list(&v(BENT)),
+        toml_list(&v(q1))[1..].trim_end_matches(']'),
+    ));
+    let samples = r.collect();
+    let (mut worst, mut speed) = ([0.0f64; 2], [f64::INFINITY; 2]);
+    for x in samples.iter().filter(|x| x.measured.t >= 1.5) {
+        for (k, i) in [0usize, 6].into_iter().enumerate() {
+            worst[k] = worst[k].max((x.outputs[0].mu[i] + 0.5).abs());
+            speed[k] = speed[k].min(x.truth.state.qd[i]);
+        }
+    }
+    println!("|mu + 0.5| on joints 1, 7: {worst:?} N m; slowest speed {speed:?} rad/s");
+    for k in 0..2 {
+        assert!(speed[k] > 0.09, "joint slides at {} rad/s", speed[k]);
+        // At constant speed nothing else is unmodelled: 3e-6 N m on joint 1, 6e-9 on joint 7.
+        assert!(worst[k] < 1e-4, "mu off the friction by {} N m", worst[k]);
+    }
 }
