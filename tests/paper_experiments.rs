@@ -178,24 +178,21 @@ fn fig15_16_detection_isolation_and_stop() {
 /// [Fig. 17] A 2.4 kg mass at the end effector during motion, sensor effects on: f_z = 2.4 g
 /// (23.54 N, downwards) within 2 %, f_x and f_y within 0.5 N, on the wrench low-passed at
 /// 0.5 Hz (the raw wrench carries K_O M times the velocity noise of the quantised,
-/// differentiated q^).
+/// differentiated q^), from 2 s on.
 ///
-/// Not reproduced with every effect on: the 0.5 N m link-side Coulomb friction (unknown to
-/// the monitor, sliding or stuck), the harmonic-drive ripple and the 0.2 N m tau_J
-/// hysteresis act as external torques, and give 4.7 % on f_z and 3.0 N on f_x/f_y even after
-/// the low pass (without the link friction: 2.2 % and 1.4 N; with no effect at all 0.9 % and
-/// 1.6 N, the payload's own inertial force along this path). The link friction alone, 0.5 N m
-/// against the motion of each sliding joint put through the same virtual wrist sensor, sets
-/// a floor of 0.65 N on f_z (2.8 %) and 2.9 N on f_x/f_y (a row of the report): the
-/// targets cannot be met with it on. More generally, a joint torque error reaches f_x or f_y
-/// with a gain of 8.3-11.3 N per N m here (`sum_j |P_kj|` of the pseudo-inverse), so 0.5 N
-/// allows only 0.044-0.060 N m per joint, against the 0.1 N m of the hysteresis and the 0.2 N
-/// m ripple of the same list (without the link friction: 2.2 % and 1.4 N, also on a path
-/// twice as slow, 2.5 % and 1.5 N). With ideal signals on a slower
-/// motion the same identification is within 0.11 % and 0.04 N
-/// (monitors_paper::payload_of_2_4_kg_is_identified_during_motion).
+/// The observer subtracts the link friction it identified beforehand in free motion without
+/// the payload (`fig17_friction_calibration`, every effect on): F_c = 0.48-0.51 N m against
+/// the true 0.5. Without that correction the 0.5 N m link friction alone puts 2.5 N on f_z
+/// and 4.9 N on f_x/f_y (rows of the report).
+///
+/// f_z is inside its target (0.20 N, 0.8 %; at most 0.25 N over three other noise seeds).
+/// f_x/f_y is at its target rather than inside it: 0.49 N at the fixed seed, 0.45-0.57 N over
+/// the four seeds of the report. Most of it is the physics of the effects list: the payload's
+/// own inertial force in this motion (0.20 N with ideal signals), the 0.2 N m tau_J hysteresis
+/// (0.47 N with it alone) and the ripple (0.38 N alone), through a gain of 9-13 N per N m from
+/// a joint torque error to f_x or f_y. A change that moves the noise can therefore tip this
+/// test; compare the seeds row of the report before suspecting a regression.
 #[test]
-#[ignore = "Fig. 17 with every Sec. VII-B effect on is not reproduced (see the doc comment)"]
 fn fig17_payload_identified_during_motion() {
     let r = report(experiments::fig17);
     assert!(r.get("samples") > 3000.0);

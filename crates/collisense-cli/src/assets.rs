@@ -66,6 +66,10 @@ pub const SCENARIOS: &[(&str, &str)] = &[
         include_str!("../../../assets/scenarios/fig15_16_collision_stop.toml"),
     ),
     (
+        "fig17_friction_calibration",
+        include_str!("../../../assets/scenarios/fig17_friction_calibration.toml"),
+    ),
+    (
         "fig17_payload",
         include_str!("../../../assets/scenarios/fig17_payload.toml"),
     ),

@@ -6,8 +6,10 @@ use std::collections::BTreeMap;
 
 use collisense_core::identification::{DampingConfig, virtual_wrist_sensor};
 use collisense_core::isolation::{Surface, line_of_action, wrench_at_link};
+use collisense_core::monitor::{FrictionFit, FrictionParameters};
 use collisense_core::spatial::Vec3;
 use collisense_core::{JointVector, Workspace, dynamics};
+use collisense_model::monitors::{FrictionCorrectionConfig, PerJoint};
 use collisense_model::{LoadError, Robot};
 
 use crate::scenario::{LINK_COULOMB_FRICTION, RunSample, Runner, Scenario};
@@ -877,17 +879,150 @@ pub fn fig15_16(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     Ok(r)
 }
 
-/// [Fig. 17] The 2.4 kg payload identified during motion with the sensor effects on.
+/// The slowest filtered link speed the friction fit of Fig. 17 uses [rad/s]: where the
+/// correction's `tanh(v / v_s)` is within 1.3 % of the sign at the default `v_s`.
+const FRICTION_FIT_MIN_SPEED: f64 = 0.05;
+
+/// Errors of the wrench identified at the flange against the payload's weight, from 2 s on:
+/// (max |f_z - f_z,true|, max |f_x|, |f_y|) low-passed at 0.5 Hz, the same raw, the samples
+/// used, and the series `(t, low-passed, raw)`.
+struct PayloadErrors {
+    z: f64,
+    xy: f64,
+    raw_z: f64,
+    raw_xy: f64,
+    samples: usize,
+    series: Vec<(f64, Vec3, Vec3)>,
+}
+
+fn payload_errors(s: &[RunSample<N>], fz: f64) -> PayloadErrors {
+    // The identified wrench low-passed at 0.5 Hz, as one reads a constant force.
+    let a = (-core::f64::consts::TAU * 0.5 * 1e-3f64).exp();
+    let mut f: Option<Vec3> = None;
+    let mut e = PayloadErrors {
+        z: 0.0,
+        xy: 0.0,
+        raw_z: 0.0,
+        raw_xy: 0.0,
+        samples: 0,
+        series: Vec::new(),
+    };
+    for x in s {
+        let Some(w) = x.outputs[0].wrench else {
+            continue;
+        };
+        let ff = f.map_or(w.force, |f| f * a + w.force * (1.0 - a));
+        f = Some(ff);
+        e.series.push((x.measured.t, ff, w.force));
+        if x.measured.t >= 2.0 {
+            e.z = e.z.max((ff.z - fz).abs());
+            e.xy = e.xy.max(ff.x.abs()).max(ff.y.abs());
+            e.raw_z = e.raw_z.max((w.force.z - fz).abs());
+            e.raw_xy = e.raw_xy.max(w.force.x.abs()).max(w.force.y.abs());
+            e.samples += 1;
+        }
+    }
+    e
+}
+
+/// Fig. 17's other noise seeds (the files' seeds plus 1, 2, ...), run for the report's spread.
+const FIG17_EXTRA_SEEDS: u64 = 3;
+
+/// Fig. 17, step 1: the link friction fitted to the residual of `fig17_friction_calibration`
+/// (free motion, no payload) from 1 s on, with its noise seed raised by `seed_offset`.
+fn identify_link_friction(
+    src: &dyn ScenarioSource,
+    seed_offset: u64,
+    velocity_filter_hz: f64,
+) -> Result<FrictionParameters<N>, LoadError> {
+    let (mut cal, robot, file) = src.load("fig17_friction_calibration")?;
+    cal.seed += seed_offset;
+    let bad = |m: String| LoadError {
+        file: file.clone(),
+        line: None,
+        element: "[[monitor]] #1".into(),
+        message: m,
+    };
+    let n = robot.model.dof();
+    let (_, cs) = run(&cal, robot, &file)?;
+    let mut fit = FrictionFit::<N>::new(n, FRICTION_FIT_MIN_SPEED, velocity_filter_hz)
+        .map_err(|e| bad(e.to_string()))?;
+    for x in cs.iter().filter(|x| x.measured.t >= 1.0) {
+        fit.push(x.measured.t, &x.measured.qd, &x.outputs[0].mu)
+            .map_err(|e| bad(e.to_string()))?;
+    }
+    Ok(fit.solve())
+}
+
+/// `sc` with its first monitor's friction correction set to the fitted `f` (the other
+/// settings of `correction` kept).
+fn with_friction_correction(
+    sc: &Scenario,
+    correction: &FrictionCorrectionConfig,
+    f: &FrictionParameters<N>,
+    n: usize,
+) -> Scenario {
+    let mut u = sc.clone();
+    u.monitor[0].friction_correction = Some(FrictionCorrectionConfig {
+        coulomb: PerJoint::List(f.coulomb.iter().take(n).copied().collect()),
+        viscous: PerJoint::List(f.viscous.iter().take(n).copied().collect()),
+        ..correction.clone()
+    });
+    u
+}
+
+/// [Fig. 17] The 2.4 kg payload identified during motion with the sensor effects on. First
+/// the link friction is identified in free motion without the payload
+/// (`fig17_friction_calibration`, [`collisense_core::monitor::FrictionFit`]); the observer
+/// of `fig17_payload` then subtracts it (Sec. V's friction correction).
 pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
-    let (sc, robot, file) = src.load("fig17_payload")?;
+    let fz = -2.4 * 9.81;
+    let (mut sc, robot, file) = src.load("fig17_payload")?;
+    let bad = |m: String| LoadError {
+        file: file.clone(),
+        line: None,
+        element: "[[monitor]] #1".into(),
+        message: m,
+    };
+    let n = robot.model.dof();
+    let correction = sc.monitor[0]
+        .friction_correction
+        .clone()
+        .ok_or_else(|| bad("Fig. 17 needs a `friction_correction` to fill in".into()))?;
+    // 1) Identify the link friction in free motion, before the payload is mounted.
+    let friction = identify_link_friction(src, 0, correction.velocity_filter_hz)?;
+    // 2) The payload run with the identified correction, without it, and on ideal signals
+    //    without friction (what the motion itself leaves: the payload's inertial force).
     let flange = robot.link("lwr_flange").cloned();
     let model = robot.model.clone();
+    let uncorrected = {
+        let mut u = sc.clone();
+        u.monitor[0].friction_correction = None;
+        payload_errors(&run(&u, robot.clone(), &file)?.1, fz)
+    };
+    let ideal = {
+        let mut u = sc.clone();
+        u.monitor[0].friction_correction = None;
+        u.effects.all = false;
+        u.effects.each.clear();
+        u.frictionless = true;
+        payload_errors(&run(&u, robot.clone(), &file)?.1, fz)
+    };
+    // The same two steps with other noise seeds, for the spread.
+    let mut spread = Vec::new();
+    for k in 1..=FIG17_EXTRA_SEEDS {
+        let f = identify_link_friction(src, k, correction.velocity_filter_hz)?;
+        let mut u = with_friction_correction(&sc, &correction, &f, n);
+        u.seed += k;
+        spread.push(payload_errors(&run(&u, robot.clone(), &file)?.1, fz));
+    }
+    sc = with_friction_correction(&sc, &correction, &friction, n);
     let (_, s) = run(&sc, robot, &file)?;
-    let fz = -2.4 * 9.81;
-    // The floor the unmodelled link friction sets: its torque on the sliding joints alone,
-    // against the true motion, through the same virtual wrist sensor (61)/(66).
+    let e = payload_errors(&s, fz);
+    // The floor the unmodelled link friction sets without a correction: its torque on the
+    // sliding joints alone, against the true motion, through the same virtual wrist sensor
+    // (61)/(66). With it, the gain from joint torque errors to the force: sum_j |P_kj| per axis.
     let mut ws = Workspace::<N>::new();
-    // With it, the gain from joint torque errors to the force: sum_j |P_kj| per axis.
     let ones = JointVector::<N>::from_element(1.0);
     let mut floor = |x: &RunSample<N>| -> Option<(Vec3, Vec3)> {
         let f = flange.as_ref()?;
@@ -912,21 +1047,14 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         .ok()?;
         Some((w.0.force, w.0.force_bound))
     };
+    let a = (-core::f64::consts::TAU * 0.5 * 1e-3f64).exp();
     let (mut floor_f, mut floor_xy, mut floor_z): (Option<Vec3>, f64, f64) = (None, 0.0, 0.0);
     let (mut gain_lo, mut gain_hi) = (f64::INFINITY, 0.0f64);
-    // The identified wrench low-passed at 0.5 Hz, as one reads a constant force.
-    let a = (-core::f64::consts::TAU * 0.5 * 1e-3f64).exp();
-    let mut f: Option<Vec3> = None;
-    let (mut ez, mut exy, mut raw_z, mut raw_xy, mut n) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0usize);
-    let mut filtered = Vec::new();
+    let mut flange_speed = 0.0f64;
+    let mut ws_speed = Workspace::<N>::new();
     for x in &s {
-        let Some(w) = x.outputs[0].wrench else {
-            continue;
-        };
-        let ff = f.map_or(w.force, |f| f * a + w.force * (1.0 - a));
-        f = Some(ff);
-        if let Some((e, gain)) = floor(x) {
-            let fl = floor_f.map_or(e, |f| f * a + e * (1.0 - a));
+        if let Some((err, gain)) = floor(x) {
+            let fl = floor_f.map_or(err, |f| f * a + err * (1.0 - a));
             floor_f = Some(fl);
             if x.measured.t >= 2.0 {
                 floor_xy = floor_xy.max(fl.x.abs()).max(fl.y.abs());
@@ -935,20 +1063,43 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
                 gain_hi = gain_hi.max(gain.x.max(gain.y));
             }
         }
-        filtered.push((x.measured.t, ff, w.force));
-        if x.measured.t >= 2.0 {
-            ez = ez.max((ff.z - fz).abs());
-            exy = exy.max(ff.x.abs()).max(ff.y.abs());
-            raw_z = raw_z.max((w.force.z - fz).abs());
-            raw_xy = raw_xy.max(w.force.x.abs()).max(w.force.y.abs());
-            n += 1;
+        if let Some(f) = &flange {
+            if let (Some(b), true) = (f.body, x.measured.t >= 2.0) {
+                if let Ok(j) = dynamics::jacobian(
+                    &model,
+                    &mut ws_speed,
+                    &x.truth.state.q,
+                    b,
+                    &f.placement.trans,
+                ) {
+                    // Linear rows first (3).
+                    let v = (j * x.truth.state.qd).fixed_rows::<3>(0).norm();
+                    flange_speed = flange_speed.max(v);
+                }
+            }
         }
     }
+    let joints = |v: &JointVector<N>| {
+        (0..n)
+            .map(|i| format!("{:.3}", v[i]))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let mut r = Report {
         id: "fig17".into(),
         title: "Fig. 17: a 2.4 kg payload identified at the flange during motion".into(),
         paper: "f_x = f_y = 0, f_z = -2.4 g = -23.54 N (the payload's weight) reconstructed during motion".into(),
-        ours: format!("0.5 Hz low-passed: max |f_z + 23.54 N| = {ez:.2} N ({:.1} %), max |f_x|, |f_y| = {exy:.2} N (raw: {raw_z:.1} N, {raw_xy:.1} N)", 100.0 * ez / fz.abs()),
+        ours: format!(
+            "0.5 Hz low-passed, link friction identified and corrected: max |f_z + 23.54 N| = {:.2} N ({:.1} %), max |f_x|, |f_y| = {:.2} N ({:.2}-{:.2} N over {} seeds: at the target); uncorrected: {:.2} N, {:.2} N",
+            e.z,
+            100.0 * e.z / fz.abs(),
+            e.xy,
+            spread.iter().map(|x| x.xy).fold(e.xy, f64::min),
+            spread.iter().map(|x| x.xy).fold(e.xy, f64::max),
+            spread.len() + 1,
+            uncorrected.z,
+            uncorrected.xy
+        ),
         ..Default::default()
     };
     r.table = vec![
@@ -961,58 +1112,120 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         row(&[
             "max |f_z + 23.54| [N]".into(),
             "<= 0.47 (2 %)".into(),
-            format!("{ez:.3}"),
-            format!("{raw_z:.2}"),
+            format!("{:.3}", e.z),
+            format!("{:.2}", e.raw_z),
         ]),
         row(&[
             "max |f_x|, |f_y| [N]".into(),
             "<= 0.5".into(),
-            format!("{exy:.3}"),
-            format!("{raw_xy:.2}"),
+            format!("{:.3}", e.xy),
+            format!("{:.2}", e.raw_xy),
+        ]),
+        row(&[
+            "without the friction correction: f_z / f_x, f_y [N]".into(),
+            "-".into(),
+            format!("{:.3} / {:.3}", uncorrected.z, uncorrected.xy),
+            format!("{:.2} / {:.2}", uncorrected.raw_z, uncorrected.raw_xy),
+        ]),
+        row(&[
+            "ideal signals, no friction (the payload's own inertial force in this motion): f_z / f_x, f_y [N]".into(),
+            "-".into(),
+            format!("{:.3} / {:.3}", ideal.z, ideal.xy),
+            format!("{:.2} / {:.2}", ideal.raw_z, ideal.raw_xy),
+        ]),
+        row(&[
+            format!("identified link Coulomb friction F_c per joint [N m] (true {LINK_COULOMB_FRICTION})"),
+            "-".into(),
+            joints(&friction.coulomb),
+            format!("fit rms {} N m", joints(&friction.rms)),
+        ]),
+        row(&[
+            "identified viscous friction F_v per joint [N m s/rad] (true 0)".into(),
+            "-".into(),
+            joints(&friction.viscous),
+            "-".into(),
         ]),
         row(&[
             format!(
-                "floor from the {LINK_COULOMB_FRICTION} N m link friction alone, f_z / f_x, f_y [N]"
+                "floor from the {LINK_COULOMB_FRICTION} N m link friction alone if uncorrected, f_z / f_x, f_y [N]"
             ),
             "-".into(),
             format!("{floor_z:.3} / {floor_xy:.3}"),
             "-".into(),
         ]),
+        row(&[
+            "gain from joint torque errors to f_x or f_y, max_k sum_j |P_kj| [N per N m]".into(),
+            "-".into(),
+            format!("{gain_lo:.1} ... {gain_hi:.1}"),
+            format!(
+                "0.5 N allows {:.3}-{:.3} N m per joint",
+                0.5 / gain_hi,
+                0.5 / gain_lo
+            ),
+        ]),
+        row(&[
+            format!("other noise seeds (+1 ... +{FIG17_EXTRA_SEEDS}, calibration too): f_z / f_x, f_y [N]"),
+            "-".into(),
+            spread
+                .iter()
+                .map(|x| format!("{:.3} / {:.3}", x.z, x.xy))
+                .collect::<Vec<_>>()
+                .join("; "),
+            "-".into(),
+        ]),
+        row(&[
+            "peak flange speed [m/s]".into(),
+            "-".into(),
+            format!("{flange_speed:.3}"),
+            "-".into(),
+        ]),
     ];
-    r.table.push(row(&[
-        "gain from joint torque errors to f_x or f_y, max_k sum_j |P_kj| [N per N m]".into(),
-        "-".into(),
-        format!("{gain_lo:.1} ... {gain_hi:.1}"),
-        format!(
-            "0.5 N allows {:.3}-{:.3} N m per joint",
-            0.5 / gain_hi,
-            0.5 / gain_lo
-        ),
-    ]));
     r.metric("gain_xy_min", gain_lo);
     r.metric("gain_xy_max", gain_hi);
     r.metric("friction_floor_z", floor_z);
     r.metric("friction_floor_xy", floor_xy);
-    r.metric("samples", n as f64);
-    r.metric("fz_error", ez);
-    r.metric("fxy_error", exy);
+    r.metric("samples", e.samples as f64);
+    r.metric("fz_error", e.z);
+    r.metric("fxy_error", e.xy);
+    r.metric("uncorrected_fz_error", uncorrected.z);
+    r.metric("uncorrected_fxy_error", uncorrected.xy);
+    r.metric("ideal_fz_error", ideal.z);
+    r.metric("ideal_fxy_error", ideal.xy);
+    r.metric("flange_speed", flange_speed);
+    r.metric(
+        "seeds_fxy_max",
+        spread.iter().map(|x| x.xy).fold(e.xy, f64::max),
+    );
+    r.metric(
+        "seeds_fz_max",
+        spread.iter().map(|x| x.z).fold(e.z, f64::max),
+    );
+    for i in 0..n {
+        r.metric(&format!("coulomb_{}", i + 1), friction.coulomb[i]);
+        r.metric(&format!("viscous_{}", i + 1), friction.viscous[i]);
+    }
     for (k, name) in [(0usize, "f_x"), (1, "f_y"), (2, "f_z")] {
         r.panels.push(Panel {
-            title: format!("{name} at the flange"),
+            title: format!("{name} at the flange, low-passed at 0.5 Hz"),
             x_label: "t [s]".into(),
             y_label: "[N]".into(),
             series: vec![
                 Series {
-                    name: "raw".into(),
-                    points: filtered.iter().map(|(t, _, w)| (*t, w[k])).collect(),
+                    name: "friction corrected".into(),
+                    points: e.series.iter().map(|(t, f, _)| (*t, f[k])).collect(),
                 },
                 Series {
-                    name: "0.5 Hz".into(),
-                    points: filtered.iter().map(|(t, f, _)| (*t, f[k])).collect(),
+                    name: "uncorrected".into(),
+                    points: uncorrected
+                        .series
+                        .iter()
+                        .map(|(t, f, _)| (*t, f[k]))
+                        .collect(),
                 },
                 Series {
-                    name: "truth".into(),
-                    points: filtered
+                    name: "truth (the weight)".into(),
+                    points: e
+                        .series
                         .iter()
                         .map(|(t, _, _)| (*t, if k == 2 { fz } else { 0.0 }))
                         .collect(),
@@ -1020,7 +1233,26 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
             ],
         });
     }
-    r.reproduced = n > 3000 && ez <= 0.02 * fz.abs() && exy <= 0.5;
+    r.panels.push(Panel {
+        title: "raw identified force, friction corrected (before the low pass)".into(),
+        x_label: "t [s]".into(),
+        y_label: "[N]".into(),
+        series: vec![
+            Series {
+                name: "f_z + 23.54".into(),
+                points: e.series.iter().map(|(t, _, w)| (*t, w.z - fz)).collect(),
+            },
+            Series {
+                name: "f_x".into(),
+                points: e.series.iter().map(|(t, _, w)| (*t, w.x)).collect(),
+            },
+            Series {
+                name: "f_y".into(),
+                points: e.series.iter().map(|(t, _, w)| (*t, w.y)).collect(),
+            },
+        ],
+    });
+    r.reproduced = e.samples > 3000 && e.z <= 0.02 * fz.abs() && e.xy <= 0.5;
     Ok(r)
 }
 
