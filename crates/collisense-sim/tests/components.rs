@@ -1745,7 +1745,7 @@ fn sliding_link_friction_reaches_the_joint_torque_on_a_light_wrist() {
     let mut q1 = BENT;
     q1[0] += 0.4;
     q1[6] += 0.4;
-    let mut r = runner(&format!(
+    let body = format!(
         "duration = 3.5\nq0 = {}\n\
          [controller]\nkind = \"pd_gravity\"\nomega = 20.0\nzeta = 0.9\n\
          [trajectory]\nkind = \"waypoints\"\nblend = 0.5\npoints = [[4.0, {}]]\n\
@@ -1753,8 +1753,27 @@ fn sliding_link_friction_reaches_the_joint_torque_on_a_light_wrist() {
          [[monitor]]\nmethod = \"momentum_observer\"\ntorque = \"joint\"\ngain = 25.0\n",
         toml_list(&v(BENT)),
         toml_list(&v(q1))[1..].trim_end_matches(']'),
-    ));
-    let samples = r.collect();
+    );
+    let samples = runner(&body).collect();
+    // The same in the command line's 16-joint build: the unused joints must not change the
+    // friction (an unpadded M there was singular, and the carried friction was counted twice).
+    let dir = robots();
+    let profile = dir.join("lwr4.profile.toml");
+    let robot16 = Robot::<16>::from_urdf(dir.join("lwr4.urdf"), Some(profile.as_path()))
+        .expect("the LWR in a 16-joint build");
+    let sixteen = Runner::<16>::new(&scenario(&body), robot16, FILE)
+        .unwrap_or_else(|e| panic!("runner: {e}"))
+        .collect();
+    let mut build_gap = 0.0f64;
+    for (a, b) in samples.iter().zip(&sixteen) {
+        for i in 0..N {
+            build_gap = build_gap.max((a.outputs[0].mu[i] - b.outputs[0].mu[i]).abs());
+        }
+    }
+    println!("7- vs 16-joint build: max |mu_7 - mu_16| = {build_gap:.1e} N m");
+    assert_eq!(samples.len(), sixteen.len());
+    // Rounding only (sums over padded zeros in another order).
+    assert!(build_gap < 1e-9, "the builds differ by {build_gap} N m");
     let (mut worst, mut speed) = ([0.0f64; 2], [f64::INFINITY; 2]);
     for x in samples.iter().filter(|x| x.measured.t >= 1.5) {
         for (k, i) in [0usize, 6].into_iter().enumerate() {
