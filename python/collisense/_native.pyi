@@ -332,6 +332,53 @@ class LinkStateEstimator:
     def step(self, theta: ArrayLike, theta_dot: ArrayLike, tau_j: ArrayLike, t: float | None = None) -> tuple[_Vec, _Vec]:
         """(q, qd) estimates (n,), (n,) from theta, theta_dot, tau_j."""
 
+@final
+class FrictionCorrection:
+    """Friction correction tau_F^ = F_c tanh(v / v_s) + F_v v (Sec. V) on the low-passed link velocity v; feed it to a monitor as tau_f."""
+
+    def __init__(
+        self,
+        model: Model,
+        coulomb: _Gain,
+        dt: float,
+        viscous: _Gain = 0.0,
+        smoothing: float = 0.02,
+        velocity_filter_hz: float = 5.0,
+    ) -> None:
+        """Coulomb levels F_c [N m] and viscous coefficients F_v [N m s/rad] (float or (n,), >= 0), smoothing velocity v_s [rad/s] and velocity low pass [Hz] (> 0), nominal sample time dt [s]."""
+    def reset(self) -> None:
+        """Forgets the velocity filter; the next sample initialises it."""
+    def step(self, qd: ArrayLike, t: float | None = None) -> _Vec:
+        """One link velocity qd (time t, or the last time + dt) -> tau_F^ (n,)."""
+    def run(self, qd: ArrayLike, t: ArrayLike | None = None) -> _Mat:
+        """tau_F^ (T, n) for velocities (T, n) with optional timestamps t (T,), equal to a loop of step(); all or nothing."""
+    @property
+    def coulomb(self) -> _Vec:
+        """The Coulomb levels F_c [N m] (n,)."""
+    @property
+    def viscous(self) -> _Vec:
+        """The viscous coefficients F_v [N m s/rad] (n,)."""
+    @property
+    def dt(self) -> float:
+        """Nominal sample time used when no time is given."""
+
+class _FrictionParameters(TypedDict):
+    coulomb: _Vec
+    viscous: _Vec
+    samples: NDArray[np.int64]
+    rms: _Vec
+
+@final
+class FrictionFit:
+    """Least-squares fit of -mu = F_c sgn(v) + F_v v per joint from the residual mu of a collision-free run without friction correction."""
+
+    def __init__(self, model: Model, dt: float, min_speed: float = 0.05, velocity_filter_hz: float = 5.0) -> None:
+        """Skips samples with low-passed |v| < min_speed [rad/s] (> 0); velocity low pass [Hz] (> 0); nominal sample time dt [s]."""
+    def add(self, qd: ArrayLike, mu: ArrayLike, t: ArrayLike | None = None) -> None:
+        """Adds velocities qd and residuals mu (T, n) (optional timestamps t (T,)); all or nothing: a refused batch leaves the fit as it was."""
+    def solve(self) -> _FrictionParameters:
+        """The fit so far: coulomb, viscous (clamped at 0), samples used (int) and residual rms [N m], each (n,)."""
+
 # ---------------------------------------------------------------------------
 # detection (IV-A)
 # ---------------------------------------------------------------------------

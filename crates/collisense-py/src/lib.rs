@@ -35,6 +35,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<monitors::PyTorqueChange>()?;
     m.add_class::<monitors::PyTorqueTube>()?;
     m.add_class::<monitors::PyLinkStateEstimator>()?;
+    m.add_class::<monitors::PyFrictionCorrection>()?;
+    m.add_class::<monitors::PyFrictionFit>()?;
     m.add_class::<detection::PyDetector>()?;
     m.add_function(wrap_pyfunction!(detection::detect, m)?)?;
     m.add_function(wrap_pyfunction!(detection::calibrate_thresholds, m)?)?;

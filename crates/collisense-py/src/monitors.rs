@@ -3,14 +3,16 @@
 //! naming it and leaves the monitor as it was before the call.
 
 use collisense_core::monitor::{
-    AbsoluteTorque, Acceleration, DirectEstimation, EnergyForm, EnergyObserver, Integration,
-    InverseDynamics, LinkStateEstimator, MomentumObserver, MotorFrictionObserver, TorqueChange,
-    TorqueTube, TotalMomentumObserver, TubeSample, VelocityObserver,
+    AbsoluteTorque, Acceleration, DirectEstimation, EnergyForm, EnergyObserver, FrictionCorrection,
+    FrictionFit, Integration, InverseDynamics, LinkStateEstimator, MomentumObserver,
+    MotorFrictionObserver, TorqueChange, TorqueTube, TotalMomentumObserver, TubeSample,
+    VelocityObserver,
 };
 use collisense_core::{JointState, JointVector, SampleError, TorqueSource};
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::convert::{MAX, joint_vector, matrix_2d, to_py_vec, to_py_vector, vector_1d};
 use crate::model::PyModel;
@@ -75,6 +77,28 @@ pub(crate) fn gain_vector(
     if (0..n).any(|i| !(v[i].is_finite() && v[i] > 0.0)) {
         return Err(PyValueError::new_err(format!(
             "{name}: must be finite and > 0 on every joint"
+        )));
+    }
+    Ok(v)
+}
+
+/// A per-joint value given as a float (every joint) or an (n,) array.
+#[derive(FromPyObject)]
+pub(crate) enum PerJoint<'py> {
+    Scalar(f64),
+    Array(Bound<'py, PyAny>),
+}
+
+/// A per-joint coefficient, finite and >= 0 (unlike a gain, 0 is allowed: a joint without
+/// that friction term).
+fn nonneg_vector(obj: &PerJoint<'_>, name: &str, n: usize) -> PyResult<JointVector<MAX>> {
+    let v = match obj {
+        PerJoint::Scalar(x) => JointVector::<MAX>::from_element(*x),
+        PerJoint::Array(a) => joint_vector(a, name, n)?,
+    };
+    if (0..n).any(|i| !(v[i].is_finite() && v[i] >= 0.0)) {
+        return Err(PyValueError::new_err(format!(
+            "{name}: must be finite and >= 0 on every joint"
         )));
     }
     Ok(v)
@@ -1016,5 +1040,201 @@ impl PyTorqueTube {
     /// Number of recorded reference points.
     fn __len__(&self) -> usize {
         self.inner.len()
+    }
+}
+
+/// Friction correction tau_F^ = F_c tanh(v / v_s) + F_v v (Sec. V) on the link velocity
+/// low-passed at `velocity_filter_hz`; pass its output as `tau_f` to a monitor.
+#[pyclass(name = "FrictionCorrection", module = "collisense._native")]
+pub struct PyFrictionCorrection {
+    n: usize,
+    inner: FrictionCorrection<MAX>,
+    clock: Clock,
+}
+
+#[pymethods]
+impl PyFrictionCorrection {
+    // The default of `viscous` is not a literal, so the signature Python sees is spelled out.
+    #[new]
+    #[pyo3(
+        signature = (model, coulomb, dt, viscous=PerJoint::Scalar(0.0), smoothing=0.02, velocity_filter_hz=5.0),
+        text_signature = "(model, coulomb, dt, viscous=0.0, smoothing=0.02, velocity_filter_hz=5.0)"
+    )]
+    fn new(
+        model: &PyModel,
+        coulomb: PerJoint<'_>,
+        dt: f64,
+        viscous: PerJoint<'_>,
+        smoothing: f64,
+        velocity_filter_hz: f64,
+    ) -> PyResult<Self> {
+        let n = model.n();
+        let fc = nonneg_vector(&coulomb, "coulomb", n)?;
+        let fv = nonneg_vector(&viscous, "viscous", n)?;
+        let inner = FrictionCorrection::new(n, fc, fv, smoothing, velocity_filter_hz)
+            .map_err(sample_err)?;
+        Ok(Self {
+            n,
+            inner,
+            clock: Clock {
+                dt: check_dt(dt)?,
+                last: None,
+            },
+        })
+    }
+
+    /// Forgets the velocity filter; the next sample initialises it.
+    fn reset(&mut self) {
+        self.inner.reset();
+        self.clock.last = None;
+    }
+
+    /// One link velocity qd (time t, or the last time + dt) -> tau_F^ (n,).
+    #[pyo3(signature = (qd, t=None))]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        qd: &Bound<'py, PyAny>,
+        t: Option<f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let n = self.n;
+        let v = joint_vector(qd, "qd", n)?;
+        let t = self.clock.next(t)?;
+        let r = *self.inner.step(t, &v).map_err(sample_err)?;
+        self.clock.last = Some(t);
+        Ok(to_py_vector(py, &r, n))
+    }
+
+    /// tau_F^ (T, n) for velocities (T, n), with optional timestamps t (T,); equal to a loop
+    /// of step(). The GIL is released; all or nothing.
+    #[pyo3(signature = (qd, t=None))]
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        qd: &Bound<'py, PyAny>,
+        t: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = self.n;
+        let b = batch(&[(qd, "qd")], n, t)?;
+        let rows = b.rows;
+        let (data, times) = (b.data(0), b.times());
+        // Work on copies and keep them only if every row went through.
+        let (mut inner, mut clock) = (self.inner.clone(), self.clock);
+        let out = py.detach(|| -> Result<Vec<f64>, String> {
+            let mut out = vec![0.0; rows * n];
+            let mut v = JointVector::<MAX>::zeros();
+            for k in 0..rows {
+                let t = match times {
+                    Some(ts) => ts[k],
+                    None => clock.last.map_or(0.0, |l| l + clock.dt),
+                };
+                fill_row(&mut v, data, k, n);
+                let r = inner
+                    .step(t, &v)
+                    .map_err(|e| format!("row {k}: {}", describe(&e, &[])))?;
+                out[k * n..(k + 1) * n].copy_from_slice(&r.as_slice()[..n]);
+                clock.last = Some(t);
+            }
+            Ok(out)
+        });
+        let out = out.map_err(PyValueError::new_err)?;
+        (self.inner, self.clock) = (inner, clock);
+        crate::convert::vec_to_py_array2(py, rows, n, out)
+    }
+
+    /// The Coulomb levels F_c [N m] (n,).
+    #[getter]
+    fn coulomb<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py_vector(py, self.inner.coulomb(), self.n)
+    }
+
+    /// The viscous coefficients F_v [N m s/rad] (n,).
+    #[getter]
+    fn viscous<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py_vector(py, self.inner.viscous(), self.n)
+    }
+
+    /// Nominal sample time used when no time is given.
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.clock.dt
+    }
+}
+
+/// Least-squares fit of -mu = F_c sgn(v) + F_v v per joint from a collision-free run's
+/// residual mu (no friction correction), over samples with |v| >= `min_speed`.
+#[pyclass(name = "FrictionFit", module = "collisense._native")]
+pub struct PyFrictionFit {
+    n: usize,
+    inner: FrictionFit<MAX>,
+    clock: Clock,
+}
+
+#[pymethods]
+impl PyFrictionFit {
+    #[new]
+    #[pyo3(signature = (model, dt, min_speed=0.05, velocity_filter_hz=5.0))]
+    fn new(model: &PyModel, dt: f64, min_speed: f64, velocity_filter_hz: f64) -> PyResult<Self> {
+        let n = model.n();
+        let inner = FrictionFit::new(n, min_speed, velocity_filter_hz).map_err(sample_err)?;
+        Ok(Self {
+            n,
+            inner,
+            clock: Clock {
+                dt: check_dt(dt)?,
+                last: None,
+            },
+        })
+    }
+
+    /// Adds samples: velocities qd and residuals mu (T, n), optional timestamps t (T,) (else
+    /// the last time + dt). Equal to a loop of single samples; the GIL is released. All or
+    /// nothing: the batch is pushed into a copy of the fit, kept only if every row is
+    /// accepted, so a refused batch leaves the fit as it was.
+    #[pyo3(signature = (qd, mu, t=None))]
+    fn add<'py>(
+        &mut self,
+        py: Python<'py>,
+        qd: &Bound<'py, PyAny>,
+        mu: &Bound<'py, PyAny>,
+        t: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<()> {
+        let n = self.n;
+        let b = batch(&[(qd, "qd"), (mu, "mu")], n, t)?;
+        let rows = b.rows;
+        let (dq, dm, times) = (b.data(0), b.data(1), b.times());
+        let (mut inner, mut clock) = (self.inner.clone(), self.clock);
+        py.detach(|| -> Result<(), String> {
+            let (mut v, mut m) = (JointVector::<MAX>::zeros(), JointVector::<MAX>::zeros());
+            for k in 0..rows {
+                let t = match times {
+                    Some(ts) => ts[k],
+                    None => clock.last.map_or(0.0, |l| l + clock.dt),
+                };
+                fill_row(&mut v, dq, k, n);
+                fill_row(&mut m, dm, k, n);
+                inner
+                    .push(t, &v, &m)
+                    .map_err(|e| format!("row {k}: {}", describe(&e, &[])))?;
+                clock.last = Some(t);
+            }
+            Ok(())
+        })
+        .map_err(PyValueError::new_err)?;
+        (self.inner, self.clock) = (inner, clock);
+        Ok(())
+    }
+
+    /// The fit so far: {"coulomb", "viscous", "samples", "rms"}, each (n,).
+    fn solve<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let n = self.n;
+        let p = self.inner.solve();
+        let d = PyDict::new(py);
+        d.set_item("coulomb", to_py_vector(py, &p.coulomb, n))?;
+        d.set_item("viscous", to_py_vector(py, &p.viscous, n))?;
+        let samples: Vec<i64> = p.samples[..n].iter().map(|&c| c as i64).collect();
+        d.set_item("samples", PyArray1::from_vec(py, samples))?;
+        d.set_item("rms", to_py_vector(py, &p.rms, n))?;
+        Ok(d)
     }
 }
