@@ -13,7 +13,10 @@ use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use collisense_log::{RecordOptions, Recorder, RobotSource};
-use collisense_model::monitors::{MonitorsFile, PerJoint, ThresholdSpec};
+use collisense_model::monitors::{
+    CalibrationFile, DEFAULT_FRICTION_FILTER_HZ, FrictionCorrectionConfig, MonitorsFile, PerJoint,
+    ThresholdSpec,
+};
 use collisense_model::{LoadError, Robot};
 use collisense_sim::experiments;
 use collisense_sim::{RunSample, Runner, Scenario};
@@ -103,7 +106,8 @@ enum Command {
         /// Monitor configuration ([[monitor]] tables).
         #[arg(long)]
         monitors: PathBuf,
-        /// Thresholds from `collisense calibrate` (by monitor name).
+        /// Thresholds (and fitted friction corrections) from `collisense calibrate`, by
+        /// monitor name.
         #[arg(long)]
         thresholds: Option<PathBuf>,
         /// Robot URDF (default: the one stored in the recording).
@@ -133,6 +137,11 @@ enum Command {
         /// Margin added to mu_max (N m, or W for energy observers).
         #[arg(long, default_value_t = 0.5)]
         margin: f64,
+        /// Also fit each joint-residual monitor's link friction (Coulomb and viscous, least
+        /// squares on its residual without correction), and take the thresholds with that
+        /// correction on. Needs --monitors.
+        #[arg(long)]
+        friction: bool,
         /// Output TOML.
         #[arg(long, default_value = "thresholds.toml")]
         out: PathBuf,
@@ -430,16 +439,13 @@ fn simulate(
     )
 }
 
-fn thresholds_file(path: &Path) -> Result<BTreeMap<String, Vec<f64>>, Failure> {
-    #[derive(serde::Deserialize)]
-    struct File {
-        thresholds: BTreeMap<String, Vec<f64>>,
-    }
+fn calibration_file(path: &Path) -> Result<CalibrationFile, Failure> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| usage(format!("{}: cannot read: {e}", path.display())))?;
-    let f: File =
-        toml::from_str(&text).map_err(|e| usage(format!("{}: {}", path.display(), e.message())))?;
-    Ok(f.thresholds)
+    Ok(CalibrationFile::from_str_named(
+        &text,
+        &path.display().to_string(),
+    )?)
 }
 
 fn monitors_config(path: &Path) -> Result<MonitorsFile, Failure> {
@@ -556,12 +562,10 @@ fn replay(
     let robot = replay_robot(robot, profile, &rec)?;
     let mut cfg = monitors_config(monitors)?;
     if let Some(t) = thresholds {
-        let map = thresholds_file(t)?;
+        let cal = calibration_file(t)?;
         for m in &mut cfg.monitor {
             let name = m.name.clone().unwrap_or_else(|| format!("{:?}", m.method));
-            if let Some(v) = map.get(&name) {
-                m.thresholds = Some(ThresholdSpec::Values(PerJoint::List(v.clone())));
-            }
+            cal.apply(&name, m);
         }
     }
     let mut mons = collisense_model::monitors::monitors_from_file(
@@ -648,12 +652,123 @@ fn replay(
     )
 }
 
+/// The slowest low-passed link speed the friction fit of `calibrate --friction` uses [rad/s].
+const FRICTION_FIT_MIN_SPEED: f64 = 0.05;
+
+/// `calibrate --friction`, pass 1: replays every recording through the monitors with no
+/// friction correction and fits each joint-residual monitor's link friction to its residual,
+/// from 5 / min(K_O) after each recording's start (the observer's transient). Returns the
+/// corrections by monitor name, with each monitor's own smoothing and filter kept.
+fn fit_friction(
+    ui: &Ui,
+    inputs: &[PathBuf],
+    cfg_path: &Path,
+    robot: Option<&Path>,
+) -> Result<BTreeMap<String, (FrictionCorrectionConfig, Vec<usize>)>, Failure> {
+    use collisense_core::monitor::FrictionFit;
+    let mut fits: BTreeMap<String, (FrictionCorrectionConfig, FrictionFit<N>)> = BTreeMap::new();
+    let mut dof = 0;
+    for input in inputs {
+        let states = collisense_log::JointStateStream::open(input)?;
+        let robot = replay_robot(robot, None, &states.info)?;
+        let n = robot.model.dof();
+        dof = n;
+        let mut cfg = monitors_config(cfg_path)?;
+        for m in &mut cfg.monitor {
+            m.thresholds = None;
+        }
+        let settings: Vec<FrictionCorrectionConfig> = cfg
+            .monitor
+            .iter_mut()
+            .map(|m| {
+                m.friction_correction
+                    .take()
+                    .unwrap_or(FrictionCorrectionConfig {
+                        coulomb: PerJoint::Scalar(0.0),
+                        viscous: PerJoint::Scalar(0.0),
+                        smoothing: collisense_model::monitors::DEFAULT_FRICTION_SMOOTHING,
+                        velocity_filter_hz: DEFAULT_FRICTION_FILTER_HZ,
+                    })
+            })
+            .collect();
+        let mut mons = collisense_model::monitors::monitors_from_file(
+            &robot,
+            &cfg,
+            &cfg_path.display().to_string(),
+        )?;
+        let names: Vec<String> = mons.iter().map(|m| m.name.clone()).collect();
+        let settle: Vec<f64> = mons
+            .iter()
+            .map(|m| {
+                5.0 / m
+                    .gain()
+                    .iter()
+                    .take(n)
+                    .copied()
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .collect();
+        for (i, m) in mons.iter().enumerate() {
+            if m.is_scalar() {
+                continue;
+            }
+            match fits.get_mut(&names[i]) {
+                Some((_, f)) => f.new_run(),
+                None => {
+                    let f = FrictionFit::<N>::new(
+                        n,
+                        FRICTION_FIT_MIN_SPEED,
+                        settings[i].velocity_filter_hz,
+                    )
+                    .map_err(|e| usage(format!("{}: {}: {e}", cfg_path.display(), names[i])))?;
+                    fits.insert(names[i].clone(), (settings[i].clone(), f));
+                }
+            }
+        }
+        let bar = ui.bar(states.len, "fit friction");
+        let mut start: Option<f64> = None;
+        replay_into(&robot, states, &mut mons, &bar, |_, msg, i, o| {
+            let s = record::from_message(msg, n);
+            let t0 = *start.get_or_insert(s.t);
+            if let (Some((_, f)), false) = (fits.get_mut(&names[i]), o.scalar) {
+                if s.t - t0 >= settle[i] {
+                    // A sample the fit refuses (non-finite) is one the monitor refused too.
+                    let _ = f.push(s.t, &s.qd, &o.mu);
+                }
+            }
+            true
+        })?;
+        bar.finish_and_clear();
+    }
+    Ok(fits
+        .into_iter()
+        .map(|(name, (setting, fit))| {
+            let p = fit.solve();
+            let list = |v: &collisense_core::JointVector<N>| {
+                PerJoint::List(v.iter().take(dof).copied().collect())
+            };
+            (
+                name,
+                (
+                    FrictionCorrectionConfig {
+                        coulomb: list(&p.coulomb),
+                        viscous: list(&p.viscous),
+                        ..setting
+                    },
+                    p.samples[..dof].to_vec(),
+                ),
+            )
+        })
+        .collect())
+}
+
 fn calibrate(
     ui: &Ui,
     inputs: &[PathBuf],
     monitors: Option<&Path>,
     robot: Option<&Path>,
     margin: f64,
+    friction: bool,
     out: &Path,
 ) -> Result<serde_json::Value, Failure> {
     if !(margin.is_finite() && margin >= 0.0) {
@@ -661,6 +776,15 @@ fn calibrate(
             "--margin must be finite and >= 0, got {margin}"
         )));
     }
+    let fitted = match (friction, monitors) {
+        (false, _) => BTreeMap::new(),
+        (true, None) => {
+            return Err(usage(
+                "--friction needs --monitors: the residual is recomputed without correction",
+            ));
+        }
+        (true, Some(cfg_path)) => fit_friction(ui, inputs, cfg_path, robot)?,
+    };
     let mut max: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     let mut samples = 0usize;
     for input in inputs {
@@ -692,6 +816,11 @@ fn calibrate(
                 let mut cfg = monitors_config(cfg_path)?;
                 for m in &mut cfg.monitor {
                     m.thresholds = None;
+                    // With --friction, the thresholds are those of the corrected residual.
+                    let name = m.name.clone().unwrap_or_else(|| format!("{:?}", m.method));
+                    if let Some((f, _)) = fitted.get(&name) {
+                        m.friction_correction = Some(f.clone());
+                    }
                 }
                 let mut mons = collisense_model::monitors::monitors_from_file(
                     &robot,
@@ -720,19 +849,22 @@ fn calibrate(
         .iter()
         .map(|(k, v)| (k.clone(), v.iter().map(|x| x + margin).collect()))
         .collect();
-    let mut text = format!(
-        "# collisense calibrate: mu_max + {margin} per joint from {} recording(s), {samples} monitor samples\n[thresholds]\n",
-        inputs.len()
-    );
-    for (k, v) in &thresholds {
-        text += &format!(
-            "{k} = [{}]\n",
-            v.iter()
-                .map(|x| format!("{x:.6}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    }
+    let file = CalibrationFile {
+        thresholds: thresholds.clone(),
+        friction_correction: fitted
+            .iter()
+            .map(|(k, (f, _))| (k.clone(), f.clone()))
+            .collect(),
+    };
+    let text = file.to_toml(&format!(
+        "collisense calibrate: mu_max + {margin} per joint from {} recording(s), {samples} monitor samples{}",
+        inputs.len(),
+        if friction {
+            "; link friction fitted per joint and corrected before the maximum"
+        } else {
+            ""
+        }
+    ));
     std::fs::write(out, &text).map_err(|e| runtime(format!("{}: {e}", out.display())))?;
     ui.say(&format!(
         "thresholds (mu_max + {margin}) -> {}",
@@ -747,8 +879,40 @@ fn calibrate(
                 .join(", ")
         ));
     }
+    let per_joint = |p: &PerJoint| match p {
+        PerJoint::Scalar(x) => vec![*x],
+        PerJoint::List(v) => v.clone(),
+    };
+    for (k, (f, used)) in &fitted {
+        ui.say(&format!(
+            "  {k:<28} friction F_c = [{}] N m, F_v = [{}] N m s/rad ({} samples per joint)",
+            per_joint(&f.coulomb)
+                .iter()
+                .map(|x| format!("{x:.3}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            per_joint(&f.viscous)
+                .iter()
+                .map(|x| format!("{x:.3}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            used.iter()
+                .map(|x| x.to_string())
+                .collect::<Vec<_>>()
+                .join("/")
+        ));
+    }
+    let friction_json: BTreeMap<String, serde_json::Value> = fitted
+        .iter()
+        .map(|(k, (f, used))| {
+            (
+                k.clone(),
+                serde_json::json!({"coulomb": per_joint(&f.coulomb), "viscous": per_joint(&f.viscous), "samples": used}),
+            )
+        })
+        .collect();
     Ok(
-        serde_json::json!({"mu_max": max, "thresholds": thresholds, "margin": margin, "out": out.display().to_string()}),
+        serde_json::json!({"mu_max": max, "thresholds": thresholds, "margin": margin, "friction_correction": friction_json, "out": out.display().to_string()}),
     )
 }
 
@@ -1096,6 +1260,7 @@ fn main() -> ExitCode {
             monitors,
             robot,
             margin,
+            friction,
             out,
         } => calibrate(
             &ui,
@@ -1103,6 +1268,7 @@ fn main() -> ExitCode {
             monitors.as_deref(),
             robot.as_deref(),
             *margin,
+            *friction,
             out,
         ),
         Command::Serve {

@@ -320,3 +320,119 @@ fn a_recording_survives_sigint_sigterm_and_sigkill() {
         "only {kept:.2} s of data survived {ran:.1} s of recording"
     );
 }
+
+/// `calibrate --friction` on a collision-free run with the 0.5 N m link friction (the
+/// built-in `fig17_friction_calibration`): the file carries each joint's fitted Coulomb level
+/// (within 5 % of 0.5 N m) beside thresholds taken on the corrected residual, which are lower
+/// on the wrist joints, where the friction dominates the residual; `replay --thresholds`
+/// applies both (the replayed residual is the corrected one, and it detects nothing on the
+/// same free run). Without --monitors, --friction is a usage error.
+#[test]
+fn calibrate_fits_the_link_friction_and_replay_applies_it() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let rec = dir.path().join("free.mcap");
+    let out = bin()
+        .args([
+            "--quiet",
+            "simulate",
+            "--scenario",
+            "fig17_friction_calibration",
+            "--out",
+        ])
+        .arg(&rec)
+        .output()
+        .expect("run");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let monitors = dir.path().join("monitors.toml");
+    std::fs::write(
+        &monitors,
+        "[[monitor]]\nname = \"momentum\"\nmethod = \"momentum_observer\"\ntorque = \"joint\"\ngain = 25.0\n",
+    )
+    .expect("write");
+    let calibrate = |friction: bool, out: &Path| {
+        let mut c = bin();
+        c.args(["--json", "calibrate"])
+            .arg(&rec)
+            .arg("--monitors")
+            .arg(&monitors);
+        if friction {
+            c.arg("--friction");
+        }
+        let o = c.arg("--out").arg(out).output().expect("run");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+        let th: Vec<f64> = v["thresholds"]["momentum"]
+            .as_array()
+            .expect("thresholds")
+            .iter()
+            .map(|x| x.as_f64().expect("number"))
+            .collect();
+        (v, th)
+    };
+    let (plain_file, fric_file) = (dir.path().join("plain.toml"), dir.path().join("fric.toml"));
+    let (_, plain) = calibrate(false, &plain_file);
+    let (v, corrected) = calibrate(true, &fric_file);
+    let coulomb: Vec<f64> = v["friction_correction"]["momentum"]["coulomb"]
+        .as_array()
+        .expect("fitted")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect();
+    println!("F_c {coulomb:?}\nthresholds {plain:?} -> {corrected:?}");
+    assert_eq!(coulomb.len(), 7);
+    for (j, c) in coulomb.iter().enumerate() {
+        assert!((c - 0.5).abs() < 0.025, "joint {}: F_c = {c}", j + 1);
+    }
+    // The wrist joints' residual is mostly the friction: their thresholds drop by 25-29 %.
+    for j in 4..7 {
+        assert!(
+            corrected[j] < 0.8 * plain[j],
+            "joint {}: {} vs {}",
+            j + 1,
+            corrected[j],
+            plain[j]
+        );
+    }
+    let text = std::fs::read_to_string(&fric_file).expect("read");
+    assert!(text.contains("[friction_correction.momentum]"), "{text}");
+    // Replay with the file: the corrected residual, no detection on the free run.
+    let replayed = dir.path().join("replayed.mcap");
+    let o = bin()
+        .args(["--json", "replay"])
+        .arg(&rec)
+        .args(["--monitors"])
+        .arg(&monitors)
+        .arg("--thresholds")
+        .arg(&fric_file)
+        .arg("--out")
+        .arg(&replayed)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert!(v["detections"]["momentum"].is_null(), "no detection: {v}");
+    let r = collisense_log::read(&replayed).expect("replayed");
+    let wrist_max = r.monitors["momentum"]
+        .iter()
+        .map(|m| m.residual[6].abs())
+        .fold(0.0f64, f64::max);
+    // mu_max + margin = threshold, so the replayed residual's maximum is threshold - 0.5.
+    assert!(
+        (wrist_max + 0.5 - corrected[6]).abs() < 1e-5,
+        "{wrist_max} vs {}",
+        corrected[6]
+    );
+    // --friction without --monitors is a usage error naming the flag.
+    let o = bin()
+        .args(["calibrate"])
+        .arg(&rec)
+        .arg("--friction")
+        .output()
+        .expect("run");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--friction needs --monitors"));
+}

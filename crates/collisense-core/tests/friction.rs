@@ -160,3 +160,32 @@ fn refuses_bad_input_and_keeps_its_sums() {
     );
     assert_eq!(fit.solve(), before);
 }
+
+/// Two runs through `new_run` (time restarting at 0) make the fit of their samples together:
+/// each half of a motion alone recovers only what it excites, both together recover both.
+#[test]
+fn runs_add_up_after_new_run() {
+    let (fc, fv) = (0.4, 0.25);
+    let mu_of = |v: f64| -(fc * v.signum() + fv * v);
+    let mut fit = FrictionFit::<3>::new(1, 0.05, 50.0).expect("new");
+    // Run 1: slow (0.1 rad/s) forwards; run 2: fast (0.4 rad/s) backwards, time from 0 again.
+    for (speed, run) in [(0.1, 0), (-0.4, 1)] {
+        if run == 1 {
+            assert!(
+                fit.push(0.0, &v3(speed, 0.0, 0.0), &v3(mu_of(speed), 0.0, 0.0))
+                    .is_err()
+            );
+            fit.new_run();
+        }
+        for k in 0..2000 {
+            let t = k as f64 * 1e-3;
+            fit.push(t, &v3(speed, 0.0, 0.0), &v3(mu_of(speed), 0.0, 0.0))
+                .expect("push");
+        }
+    }
+    let p = fit.solve();
+    // Both speeds and signs seen: exact up to the filter's start (it starts at the sample).
+    assert!((p.coulomb[0] - fc).abs() < 1e-9, "{p:?}");
+    assert!((p.viscous[0] - fv).abs() < 1e-9, "{p:?}");
+    assert_eq!(p.samples[0], 4000);
+}

@@ -167,6 +167,83 @@ fn default_debounce() -> u32 {
     1
 }
 
+/// What `collisense calibrate` writes: `[thresholds]` (monitor name = per-joint values) and,
+/// with `--friction`, one `[friction_correction.<monitor name>]` table per monitor with the
+/// fitted link friction. Read back by `collisense replay --thresholds` and by the service's
+/// `thresholds_file`; [`CalibrationFile::apply`] puts both into a monitor's configuration.
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationFile {
+    /// Collision thresholds by monitor name.
+    #[serde(default)]
+    pub thresholds: std::collections::BTreeMap<String, Vec<f64>>,
+    /// Fitted friction corrections by monitor name.
+    #[serde(default)]
+    pub friction_correction: std::collections::BTreeMap<String, FrictionCorrectionConfig>,
+}
+
+impl CalibrationFile {
+    /// Parses calibration text; `file` names it in errors.
+    pub fn from_str_named(text: &str, file: &str) -> Result<Self, LoadError> {
+        toml::from_str(text).map_err(|e| LoadError::from_toml(file, text, &e))
+    }
+
+    /// Sets `m`'s thresholds and friction correction to the file's entries for `name`, where
+    /// it has them; returns whether it had thresholds for it.
+    pub fn apply(&self, name: &str, m: &mut MonitorConfig) -> bool {
+        if let Some(f) = self.friction_correction.get(name) {
+            m.friction_correction = Some(f.clone());
+        }
+        match self.thresholds.get(name) {
+            Some(v) => {
+                m.thresholds = Some(ThresholdSpec::Values(PerJoint::List(v.clone())));
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// The file's TOML text, under a `# header` comment line.
+    pub fn to_toml(&self, header: &str) -> String {
+        let list = |v: &[f64]| {
+            v.iter()
+                .map(|x| format!("{x:.6}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        // A bare TOML key where the name allows it, else a quoted one.
+        let key = |k: &str| {
+            if !k.is_empty()
+                && k.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            {
+                k.to_owned()
+            } else {
+                format!("{k:?}")
+            }
+        };
+        let mut text = format!("# {header}\n[thresholds]\n");
+        for (k, v) in &self.thresholds {
+            text += &format!("{} = [{}]\n", key(k), list(v));
+        }
+        for (k, f) in &self.friction_correction {
+            let per_joint = |p: &PerJoint| match p {
+                PerJoint::Scalar(x) => format!("{x:.6}"),
+                PerJoint::List(v) => format!("[{}]", list(v)),
+            };
+            text += &format!(
+                "\n[friction_correction.{}]\ncoulomb = {}\nviscous = {}\nsmoothing = {:?}\nvelocity_filter_hz = {:?}\n",
+                key(k),
+                per_joint(&f.coulomb),
+                per_joint(&f.viscous),
+                f.smoothing,
+                f.velocity_filter_hz
+            );
+        }
+        text
+    }
+}
+
 /// A whole monitor file: `[[monitor]]` tables.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]

@@ -81,3 +81,60 @@ fn corrected_residual_ignores_the_modelled_friction() {
     let y = twin.step(&r, &mut ws, &good(1e-3), &[]).unwrap().mu;
     assert_eq!(x, y);
 }
+
+/// A calibration file reads back what it wrote (names that need quoting included), applies
+/// the thresholds and the friction correction by monitor name, and refuses unknown tables
+/// with the file and line.
+#[test]
+fn calibration_file_round_trip_and_apply() {
+    use collisense_model::monitors::{
+        CalibrationFile, FrictionCorrectionConfig, PerJoint, ThresholdSpec,
+    };
+    let mut f = CalibrationFile::default();
+    f.thresholds.insert("momentum".into(), vec![1.5, 2.25]);
+    f.thresholds.insert("my monitor.v2".into(), vec![0.5, 0.75]);
+    f.friction_correction.insert(
+        "momentum".into(),
+        FrictionCorrectionConfig {
+            coulomb: PerJoint::List(vec![0.5, 0.25]),
+            viscous: PerJoint::Scalar(0.125),
+            smoothing: 0.01,
+            velocity_filter_hz: 5.0,
+        },
+    );
+    let text = f.to_toml("test");
+    let back = CalibrationFile::from_str_named(&text, "cal.toml")
+        .unwrap_or_else(|e| panic!("{e}\n{text}"));
+    assert_eq!(back, f, "{text}");
+    let r = robot();
+    let mut m = MonitorsFile::from_str_named(
+        "[[monitor]]\nname = \"momentum\"\nmethod = \"momentum_observer\"\n",
+        "inline",
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+    .monitor
+    .remove(0);
+    assert!(back.apply("momentum", &mut m));
+    assert_eq!(
+        m.thresholds,
+        Some(ThresholdSpec::Values(PerJoint::List(vec![1.5, 2.25])))
+    );
+    assert_eq!(
+        m.friction_correction,
+        f.friction_correction.get("momentum").cloned()
+    );
+    let built = Monitor::new(&r, &m, "inline", 0).unwrap_or_else(|e| panic!("{e}"));
+    let fc = built.friction_correction().expect("applied");
+    assert_eq!((fc.coulomb()[1], fc.viscous()[0]), (0.25, 0.125));
+    assert!(
+        !back.apply("other", &mut m),
+        "no thresholds for another name"
+    );
+    let e = CalibrationFile::from_str_named(
+        "[thresholds]\nmomentum = [1.0]\n[frictions]\n",
+        "cal.toml",
+    )
+    .expect_err("unknown table");
+    let s = e.to_string();
+    assert!(s.contains("cal.toml") && s.contains("frictions"), "{s}");
+}

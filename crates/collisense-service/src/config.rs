@@ -4,7 +4,8 @@
 //! ```toml
 //! robot = "../robots/lwr4.urdf"      # relative to this file; profile beside it by default
 //! service = "collisense"             # prefix of the iceoryx2 service names
-//! thresholds_file = "thresholds.toml" # optional, from `collisense calibrate`
+//! thresholds_file = "thresholds.toml" # optional, from `collisense calibrate` (with --friction
+//!                                    # also the monitor's fitted friction correction)
 //! record = "serve.mcap"              # optional: inputs and outputs to MCAP
 //!
 //! [monitor]                          # one [[monitor]] table of a monitors file
@@ -15,10 +16,9 @@
 //! isolation = true
 //! ```
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use collisense_model::monitors::{Method, MonitorConfig, PerJoint, ThresholdSpec};
+use collisense_model::monitors::{CalibrationFile, Method, MonitorConfig};
 use collisense_model::{LoadError, Robot};
 use serde::Deserialize;
 
@@ -161,27 +161,22 @@ impl ServeConfig {
     pub fn monitor_config(&self, file: &str) -> Result<MonitorConfig, LoadError> {
         let mut m = self.monitor.clone();
         if let Some(path) = &self.thresholds_file {
-            #[derive(Deserialize)]
-            struct Thresholds {
-                thresholds: BTreeMap<String, Vec<f64>>,
-            }
             let tf = path.display().to_string();
             let text = std::fs::read_to_string(path)
                 .map_err(|e| err(&tf, "", format!("cannot read: {e}")))?;
-            let t: Thresholds = toml::from_str(&text)
-                .map_err(|e| err(&tf, "thresholds", e.message().to_owned()))?;
+            let t = CalibrationFile::from_str_named(&text, &tf)?;
             let name = self.monitor_name();
-            let v = t.thresholds.get(&name).ok_or_else(|| {
-                err(
+            // The thresholds, and the fitted friction correction if the file has one.
+            if !t.apply(&name, &mut m) {
+                return Err(err(
                     &tf,
                     "thresholds",
                     format!(
                         "no thresholds for monitor \"{name}\" (found: {})",
                         t.thresholds.keys().cloned().collect::<Vec<_>>().join(", ")
                     ),
-                )
-            })?;
-            m.thresholds = Some(ThresholdSpec::Values(PerJoint::List(v.clone())));
+                ));
+            }
         }
         if m.thresholds.is_none() {
             return Err(err(

@@ -80,6 +80,13 @@ impl<const N: usize> FrictionFit<N> {
         })
     }
 
+    /// Starts another run (a new recording): forgets the velocity filter and the last time,
+    /// keeps the sums, so that several collision-free runs make one fit.
+    pub fn new_run(&mut self) {
+        self.filter.reset();
+        self.last_t = None;
+    }
+
     /// Adds one sample: time, link velocity `qd` and the residual `mu` of an observer run
     /// without friction correction. Non-finite values or a time that does not advance are
     /// refused and leave the fit untouched.
