@@ -376,6 +376,8 @@ class FrictionFit:
         """Skips samples with low-passed |v| < min_speed [rad/s] (> 0); velocity low pass [Hz] (> 0); nominal sample time dt [s]."""
     def add(self, qd: ArrayLike, mu: ArrayLike, t: ArrayLike | None = None) -> None:
         """Adds velocities qd and residuals mu (T, n) (optional timestamps t (T,)); all or nothing: a refused batch leaves the fit as it was."""
+    def new_run(self) -> None:
+        """Starts another run (a new recording): forgets the velocity filter and the last time, keeps the sums."""
     def solve(self) -> _FrictionParameters:
         """The fit so far: coulomb, viscous (clamped at 0), samples used (int) and residual rms [N m], each (n,)."""
 

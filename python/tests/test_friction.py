@@ -167,6 +167,25 @@ def test_fit_in_batches_equals_one_batch(model):
     assert np.array_equal(empty["samples"], [0, 0]) and not empty["coulomb"].any()
 
 
+def test_fit_new_run_joins_recordings(model):
+    """Two recordings, each with time from 0: add() refuses the second until new_run();
+    then the fit equals the sums of both (samples add up)."""
+    _, qd = sinusoidal_velocity(2000)
+    mu = friction_residual(qd)
+    fit = cs.FrictionFit(model, DT)
+    t = DT * np.arange(1000)
+    fit.add(qd[:1000], mu[:1000], t=t)
+    with pytest.raises(ValueError, match="must advance"):
+        fit.add(qd[1000:], mu[1000:], t=t)
+    one = fit.solve()
+    fit.new_run()
+    fit.add(qd[1000:], mu[1000:], t=t)
+    both = fit.solve()
+    alone = cs.FrictionFit(model, DT)
+    alone.add(qd[1000:], mu[1000:], t=t)
+    assert np.array_equal(both["samples"], one["samples"] + alone.solve()["samples"])
+
+
 def test_fit_refused_batch_leaves_the_fit_as_it_was(model):
     _, qd = sinusoidal_velocity(2000)
     mu = friction_residual(qd)

@@ -1187,6 +1187,13 @@ impl PyFrictionFit {
         })
     }
 
+    /// Starts another run (a new recording, its time from anywhere): forgets the velocity
+    /// filter and the last time, keeps the sums.
+    fn new_run(&mut self) {
+        self.inner.new_run();
+        self.clock.last = None;
+    }
+
     /// Adds samples: velocities qd and residuals mu (T, n), optional timestamps t (T,) (else
     /// the last time + dt). Equal to a loop of single samples; the GIL is released. All or
     /// nothing: the batch is pushed into a copy of the fit, kept only if every row is
