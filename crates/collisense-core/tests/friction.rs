@@ -189,3 +189,29 @@ fn runs_add_up_after_new_run() {
     assert!((p.viscous[0] - fv).abs() < 1e-9, "{p:?}");
     assert_eq!(p.samples[0], 4000);
 }
+
+/// The bound F_v >= 0 is met by the least squares under it, not by clipping the free
+/// solution: residuals 0.6 N m at 0.1 rad/s and 0.4 N m at 0.3 rad/s fit F_c = 0.7,
+/// F_v = -1 freely; with F_v = 0 the best Coulomb level is their mean, 0.5 (rms 0.1), where
+/// clipping would keep 0.7 (rms 0.22). Speeds that hardly vary (0.5 +- 0.001 rad/s, a
+/// regressor spread far below 10 %) give the Coulomb level alone, not a noise-driven F_v.
+#[test]
+fn bounded_fit_is_the_constrained_least_squares() {
+    let mut fit = FrictionFit::<3>::new(2, 0.05, 1000.0).expect("new");
+    for k in 0..4000 {
+        let t = k as f64 * 1e-3;
+        let v0 = if k < 2000 { 0.1 } else { 0.3 };
+        let y0 = if k < 2000 { 0.6 } else { 0.4 };
+        let v1 = 0.5 + 0.001 * noise(k);
+        let y1 = 0.45 + 0.05 * noise(7 * k + 3);
+        fit.push(t, &v3(v0, v1, 0.0), &v3(-y0, -y1, 0.0))
+            .expect("push");
+    }
+    let p = fit.solve();
+    // The 1 kHz filter at 1 kHz sampling smears the speed step over a few samples.
+    assert!((p.coulomb[0] - 0.5).abs() < 2e-3, "{p:?}");
+    assert_eq!(p.viscous[0], 0.0);
+    assert!((p.rms[0] - 0.1).abs() < 2e-3, "{p:?}");
+    assert_eq!(p.viscous[1], 0.0, "{p:?}");
+    assert!((p.coulomb[1] - 0.45).abs() < 5e-3, "{p:?}");
+}

@@ -36,9 +36,9 @@ pub struct FrictionFit<const N: usize> {
 /// The fitted friction per joint.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FrictionParameters<const N: usize> {
-    /// Coulomb levels `F_c` [N m] (clamped at 0).
+    /// Coulomb levels `F_c` [N m] (>= 0: the least squares under that bound).
     pub coulomb: JointVector<N>,
-    /// Viscous coefficients `F_v` [N m s/rad] (clamped at 0).
+    /// Viscous coefficients `F_v` [N m s/rad] (>= 0, likewise).
     pub viscous: JointVector<N>,
     /// Samples used per joint.
     pub samples: [usize; N],
@@ -133,8 +133,9 @@ impl<const N: usize> FrictionFit<N> {
         Ok(())
     }
 
-    /// Solves the fit. A joint with no usable sample gets zero friction; one whose speeds
-    /// hardly varied (the two regressors collinear) gets a Coulomb level only.
+    /// Solves the fit, with `F_c, F_v >= 0` (friction dissipates). A joint with no usable
+    /// sample gets zero friction; one whose speeds hardly varied (spread of `|v|` below 10 %
+    /// of its rms: the two regressors nearly collinear) gets a Coulomb level only.
     pub fn solve(&self) -> FrictionParameters<N> {
         let mut p = FrictionParameters {
             coulomb: JointVector::zeros(),
@@ -147,24 +148,43 @@ impl<const N: usize> FrictionFit<N> {
             if self.count[i] == 0 {
                 continue;
             }
-            // Normal equations [[k, s_abs], [s_abs, s_vv]] (F_c, F_v) = (b_c, b_v).
+            // sum (y - fc sgn - fv v)^2 from the sums.
+            let sq = |fc: f64, fv: f64| {
+                self.s_yy[i] - 2.0 * (fc * self.b_c[i] + fv * self.b_v[i])
+                    + fc * fc * k
+                    + 2.0 * fc * fv * self.s_abs[i]
+                    + fv * fv * self.s_vv[i]
+            };
+            let coulomb_only = ((self.b_c[i] / k).max(0.0), 0.0);
+            // Normal equations [[k, s_abs], [s_abs, s_vv]] (F_c, F_v) = (b_c, b_v). Their
+            // determinant over k s_vv is var|v| / mean v^2: below 1 % the speeds hardly vary
+            // and F_v is not determined (noise would set it), so fit the Coulomb level alone.
             let det = k * self.s_vv[i] - self.s_abs[i] * self.s_abs[i];
-            let (fc, fv) = if det > 1e-9 * k * self.s_vv[i] {
-                (
+            let (fc, fv) = if det > 1e-2 * k * self.s_vv[i] {
+                let free = (
                     (self.s_vv[i] * self.b_c[i] - self.s_abs[i] * self.b_v[i]) / det,
                     (k * self.b_v[i] - self.s_abs[i] * self.b_c[i]) / det,
-                )
+                );
+                if free.0 >= 0.0 && free.1 >= 0.0 {
+                    free
+                } else {
+                    // The least squares with F_c, F_v >= 0: the objective is convex, so its
+                    // minimum lies on an edge: F_v = 0, or F_c = 0, or both.
+                    let viscous_only = (0.0, (self.b_v[i] / self.s_vv[i]).max(0.0));
+                    let mut best = (0.0, 0.0);
+                    for c in [coulomb_only, viscous_only] {
+                        if sq(c.0, c.1) < sq(best.0, best.1) {
+                            best = c;
+                        }
+                    }
+                    best
+                }
             } else {
-                (self.b_c[i] / k, 0.0)
+                coulomb_only
             };
-            let (fc, fv) = (fc.max(0.0), fv.max(0.0));
             p.coulomb[i] = fc;
             p.viscous[i] = fv;
-            // sum (y - fc sgn - fv v)^2 from the sums, for the clamped values too.
-            let sq = self.s_yy[i] - 2.0 * (fc * self.b_c[i] + fv * self.b_v[i])
-                + fc * fc * k
-                + 2.0 * fc * fv * self.s_abs[i]
-                + fv * fv * self.s_vv[i];
+            let sq = sq(fc, fv);
             p.rms[i] = ComplexField::sqrt(sq.max(0.0) / k);
         }
         p
