@@ -157,6 +157,9 @@ struct FrictionInertia<const N: usize> {
     at: JointVector<N>,
     m: SMatrix<f64, N, N>,
     cholesky: Option<Cholesky<f64, Const<N>>>,
+    /// Per flexible joint, its spring mode `omega_J = sqrt(K_J (1/B + (M^-1)_ii))` [rad/s]
+    /// (0 for rigid joints and when `M` has no factor).
+    omega: [f64; N],
 }
 
 /// A simulated robot: the true model, its joint parameters and the state.
@@ -167,7 +170,8 @@ pub struct Simulator<const N: usize> {
     pub model: Model<N>,
     /// Joint parameters.
     pub params: JointParams<N>,
-    /// Current state.
+    /// Current state. Written directly, the next step still carries the last step's friction
+    /// torques (corrected to first order); [`Simulator::set_state`] forgets them.
     pub state: SimState<N>,
     /// Current time [s].
     pub t: f64,
@@ -187,6 +191,11 @@ pub struct Simulator<const N: usize> {
 /// couples an impulse of `h (F_c + F_s)` per joint, so its relative error stays about
 /// `|dM/dq| 1e-3` of that.
 pub const FRICTION_INERTIA_TOLERANCE: f64 = 1e-3;
+
+/// Above this `omega_J h` a stuck joint does not carry its holding torque into the next
+/// step (see `apply_friction`): RK4's response to a constant torque on the spring mode,
+/// `1 - (omega_J h)^2 / 6`, is then below 1/3, and past `sqrt(6)` the carried hold would grow.
+pub const STUCK_CARRY_OMEGA_H: f64 = 2.0;
 
 impl<const N: usize> Simulator<N> {
     /// A robot at rest at `q0`.
@@ -218,14 +227,21 @@ impl<const N: usize> Simulator<N> {
     /// Puts the robot at rest at link position `q` with the motors deflected so that the
     /// joint torques hold gravity: `theta = q + K_J^-1 g(q)`.
     pub fn settle_at(&mut self, q: JointVector<N>) {
-        self.state = SimState::at_rest(q);
-        self.carried = (JointVector::zeros(), JointVector::zeros());
+        self.set_state(SimState::at_rest(q));
         if self.flexible {
             let g = *dynamics::gravity(&self.model, &mut self.ws, &q);
             for i in 0..self.model.dof() {
                 self.state.theta[i] = q[i] + g[i] / self.params.stiffness[i];
             }
         }
+    }
+
+    /// Replaces the state, and forgets the friction the last step carried (its torques and
+    /// stuck links belong to the old state). Prefer it to writing [`Simulator::state`].
+    pub fn set_state(&mut self, x: SimState<N>) {
+        self.state = x;
+        self.carried = (JointVector::zeros(), JointVector::zeros());
+        self.stuck = [false; N];
     }
 
     /// The joint torque `tau_J = K_J (theta - q) + D_J (theta_dot - qd)` (14) transmitted to the
@@ -345,6 +361,12 @@ impl<const N: usize> Simulator<N> {
     fn apply_friction(&mut self, x0: &SimState<N>, x: &mut SimState<N>, h: f64) -> JointVector<N> {
         let n = self.model.dof();
         let (carried_q, carried_theta) = self.carried;
+        // The joints' spring modes for the motor side (the link side reads them below).
+        let omega_motor = if self.flexible {
+            self.friction_inertia_cached(&x0.q).omega
+        } else {
+            [0.0; N]
+        };
         if self.flexible {
             for i in 0..n {
                 let f = &self.params.motor_friction[i];
@@ -358,7 +380,11 @@ impl<const N: usize> Simulator<N> {
                 let correction = l - h * carried_theta[i];
                 x.theta_dot[i] -= w * correction;
                 x.theta[i] -= 0.5 * h * w * correction;
-                self.carried.1[i] = l / h;
+                // As on the link side: a stuck motor carries its hold only while its joint's
+                // mode is resolved (omega_J h <= 2).
+                let stuck = !f.is_zero() && v_free.abs() <= w * h * f.level(v_free);
+                let fast = omega_motor[i] * h > STUCK_CARRY_OMEGA_H;
+                self.carried.1[i] = if stuck && fast { 0.0 } else { l / h };
             }
         }
         let laws: [[FrictionModel; 2]; N] = core::array::from_fn(|i| {
@@ -381,12 +407,15 @@ impl<const N: usize> Simulator<N> {
             return JointVector::zeros();
         }
         let cache = self.friction_inertia_cached(&x0.q);
-        let m = cache.m;
+        let (m, omega) = (cache.m, cache.omega);
         let v_after = x.qd;
         // The velocity without this step's friction: add back what the carried torques took.
-        let v_star = match (&cache.cholesky, carried_any) {
-            (Some(c), true) => v_after + c.solve(&(carried_q * h)),
-            _ => v_after,
+        // Without a factor of M (not positive definite) that cannot be undone: this step then
+        // counts the carried torque twice, and nothing is carried into the next.
+        let (v_star, carry) = match (&cache.cholesky, carried_any) {
+            (Some(c), true) => (v_after + c.solve(&(carried_q * h)), true),
+            (None, true) => (v_after, false),
+            (_, false) => (v_after, true),
         };
         let Some((v, stuck)) = self.link_friction_velocity(&x0.q, &v_star, &laws, h) else {
             self.carried.0 = JointVector::zeros();
@@ -402,10 +431,19 @@ impl<const N: usize> Simulator<N> {
             }
         }
         self.stuck = stuck;
-        // lambda = M (v* - v), carried as the torque lambda / h.
+        // lambda = M (v* - v), carried as the torque lambda / h. A sliding joint carries its
+        // law's torque. A stuck joint's holding torque is whatever stops the link; carried, it
+        // is fed back on itself through the stages of its spring mode, by 1 - alpha per step
+        // with alpha = 1 - (omega_J h)^2 / 6 RK4's response to a constant torque there: that
+        // settles while omega_J h <= 2 (the default step), but would grow past sqrt(6). Beyond
+        // 2 a stuck joint carries nothing, and the impulse alone holds it exactly. Joints
+        // without friction carry exactly zero.
         self.carried.0 = m * (v_star - v) / h;
-        for i in n..N {
-            self.carried.0[i] = 0.0;
+        for i in 0..N {
+            let frictionless = i >= n || (laws[i][0].is_zero() && laws[i][1].is_zero());
+            if !carry || frictionless || (stuck[i] && omega[i] * h > STUCK_CARRY_OMEGA_H) {
+                self.carried.0[i] = 0.0;
+            }
         }
         -dv / h
     }
@@ -510,16 +548,32 @@ impl<const N: usize> Simulator<N> {
         if !fresh {
             self.friction_inertia = None;
         }
+        let (flexible, params) = (self.flexible, &self.params);
         self.friction_inertia.get_or_insert_with(|| {
+            let n = self.model.dof();
             let m = *dynamics::crba(&self.model, &mut self.ws, q);
             let mut padded = m;
-            for i in self.model.dof()..N {
+            for i in n..N {
                 padded[(i, i)] = 1.0;
+            }
+            let cholesky = padded.cholesky();
+            let mut omega = [0.0; N];
+            if let (true, Some(c)) = (flexible, &cholesky) {
+                for (i, w) in omega.iter_mut().enumerate().take(n) {
+                    let (k, b) = (params.stiffness[i], params.motor_inertia[i]);
+                    if k > 0.0 && b > 0.0 {
+                        let mut e = JointVector::<N>::zeros();
+                        e[i] = 1.0;
+                        let minv_ii = c.solve(&e)[i];
+                        *w = (k * (1.0 / b + minv_ii)).sqrt();
+                    }
+                }
             }
             FrictionInertia {
                 at: *q,
                 m,
-                cholesky: padded.cholesky(),
+                cholesky,
+                omega,
             }
         })
     }
