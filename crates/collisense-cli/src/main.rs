@@ -137,9 +137,10 @@ enum Command {
         /// Margin added to mu_max (N m, or W for energy observers).
         #[arg(long, default_value_t = 0.5)]
         margin: f64,
-        /// Also fit each joint-residual monitor's link friction (Coulomb and viscous, least
-        /// squares on its residual without correction), and take the thresholds with that
-        /// correction on. Needs --monitors.
+        /// Also fit the link friction (Coulomb and viscous, least squares on the residual
+        /// without correction) of each observer and model-based estimation (not the torque
+        /// heuristics, energy or motor friction observers), and take their thresholds with
+        /// that correction on. Needs --monitors.
         #[arg(long)]
         friction: bool,
         /// Output TOML.
@@ -656,7 +657,8 @@ fn replay(
 const FRICTION_FIT_MIN_SPEED: f64 = 0.05;
 
 /// `calibrate --friction`, pass 1: replays every recording through the monitors with no
-/// friction correction and fits each joint-residual monitor's link friction to its residual,
+/// friction correction and fits the link friction of each monitor whose residual tends to
+/// minus the friction (`Monitor::residual_is_minus_friction`) to that residual,
 /// from 5 / min(K_O) after each recording's start (the observer's transient). Returns the
 /// corrections by monitor name, with each monitor's own smoothing and filter kept.
 fn fit_friction(
@@ -709,7 +711,7 @@ fn fit_friction(
             })
             .collect();
         for (i, m) in mons.iter().enumerate() {
-            if m.is_scalar() {
+            if !m.residual_is_minus_friction() {
                 continue;
             }
             match fits.get_mut(&names[i]) {
@@ -730,7 +732,7 @@ fn fit_friction(
         replay_into(&robot, states, &mut mons, &bar, |_, msg, i, o| {
             let s = record::from_message(msg, n);
             let t0 = *start.get_or_insert(s.t);
-            if let (Some((_, f)), false) = (fits.get_mut(&names[i]), o.scalar) {
+            if let Some((_, f)) = fits.get_mut(&names[i]) {
                 if s.t - t0 >= settle[i] {
                     // A sample the fit refuses (non-finite) is one the monitor refused too.
                     let _ = f.push(s.t, &s.qd, &o.mu);

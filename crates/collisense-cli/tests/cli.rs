@@ -350,7 +350,8 @@ fn calibrate_fits_the_link_friction_and_replay_applies_it() {
     let monitors = dir.path().join("monitors.toml");
     std::fs::write(
         &monitors,
-        "[[monitor]]\nname = \"momentum\"\nmethod = \"momentum_observer\"\ntorque = \"joint\"\ngain = 25.0\n",
+        "[[monitor]]\nname = \"momentum\"\nmethod = \"momentum_observer\"\ntorque = \"joint\"\ngain = 25.0\n\
+         [[monitor]]\nname = \"torque\"\nmethod = \"absolute_torque\"\ntorque = \"joint\"\n",
     )
     .expect("write");
     let calibrate = |friction: bool, out: &Path| {
@@ -383,6 +384,8 @@ fn calibrate_fits_the_link_friction_and_replay_applies_it() {
         .map(|x| x.as_f64().expect("number"))
         .collect();
     println!("F_c {coulomb:?}\nthresholds {plain:?} -> {corrected:?}");
+    // Only residuals that tend to minus the friction are fitted: not the torque heuristic.
+    assert!(v["friction_correction"]["torque"].is_null(), "{v}");
     assert_eq!(coulomb.len(), 7);
     for (j, c) in coulomb.iter().enumerate() {
         assert!((c - 0.5).abs() < 0.025, "joint {}: F_c = {c}", j + 1);

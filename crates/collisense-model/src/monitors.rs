@@ -205,13 +205,14 @@ impl CalibrationFile {
 
     /// The file's TOML text, under a `# header` comment line.
     pub fn to_toml(&self, header: &str) -> String {
+        // Shortest decimals that read back to the same f64.
         let list = |v: &[f64]| {
             v.iter()
-                .map(|x| format!("{x:.6}"))
+                .map(|x| format!("{x:?}"))
                 .collect::<Vec<_>>()
                 .join(", ")
         };
-        // A bare TOML key where the name allows it, else a quoted one.
+        // A bare TOML key where the name allows it, else a TOML basic string.
         let key = |k: &str| {
             if !k.is_empty()
                 && k.chars()
@@ -219,7 +220,7 @@ impl CalibrationFile {
             {
                 k.to_owned()
             } else {
-                format!("{k:?}")
+                toml::Value::String(k.to_owned()).to_string()
             }
         };
         let mut text = format!("# {header}\n[thresholds]\n");
@@ -228,7 +229,7 @@ impl CalibrationFile {
         }
         for (k, f) in &self.friction_correction {
             let per_joint = |p: &PerJoint| match p {
-                PerJoint::Scalar(x) => format!("{x:.6}"),
+                PerJoint::Scalar(x) => format!("{x:?}"),
                 PerJoint::List(v) => format!("[{}]", list(v)),
             };
             text += &format!(
@@ -438,6 +439,11 @@ impl<const N: usize> Monitor<N> {
             None => None,
         };
         let friction = match &c.friction_correction {
+            Some(_) if c.method == Method::MotorFrictionObserver => {
+                return Err(err(
+                    "`friction_correction` does not apply to the motor friction observer, which estimates the motor friction itself and reads no tau_f".into(),
+                ));
+            }
             Some(f) => Some(
                 FrictionCorrection::new(
                     n,
@@ -475,6 +481,22 @@ impl<const N: usize> Monitor<N> {
     /// The observer gains.
     pub fn gain(&self) -> &JointVector<N> {
         &self.gain
+    }
+
+    /// True if the method's residual tends to minus the unmodelled friction in free motion
+    /// (`mu -> tau_ext - tau_F`): the observers and the model-based estimations, whose link
+    /// friction `collisense calibrate --friction` can fit. Not the torque heuristics (their
+    /// signal is the torque or its rate), the energy observers (scalar) or the motor friction
+    /// observer (its output is the motor friction itself).
+    pub fn residual_is_minus_friction(&self) -> bool {
+        matches!(
+            self.method,
+            Method::MomentumObserver
+                | Method::VelocityObserver
+                | Method::TotalMomentumObserver
+                | Method::DirectEstimation
+                | Method::InverseDynamics
+        )
     }
 
     /// True for scalar monitoring signals.

@@ -82,7 +82,8 @@ fn corrected_residual_ignores_the_modelled_friction() {
     assert_eq!(x, y);
 }
 
-/// A calibration file reads back what it wrote (names that need quoting included), applies
+/// A calibration file reads back what it wrote, to the bit (names that need quoting and
+/// escaping, and values below 1e-6, included), applies
 /// the thresholds and the friction correction by monitor name, and refuses unknown tables
 /// with the file and line.
 #[test]
@@ -92,12 +93,13 @@ fn calibration_file_round_trip_and_apply() {
     };
     let mut f = CalibrationFile::default();
     f.thresholds.insert("momentum".into(), vec![1.5, 2.25]);
-    f.thresholds.insert("my monitor.v2".into(), vec![0.5, 0.75]);
+    f.thresholds
+        .insert("my monitor.v2 \"x\"\u{1b}\u{301}".into(), vec![0.5, 0.75]);
     f.friction_correction.insert(
         "momentum".into(),
         FrictionCorrectionConfig {
             coulomb: PerJoint::List(vec![0.5, 0.25]),
-            viscous: PerJoint::Scalar(0.125),
+            viscous: PerJoint::Scalar(4.000000000000001e-7),
             smoothing: 0.01,
             velocity_filter_hz: 5.0,
         },
@@ -125,7 +127,10 @@ fn calibration_file_round_trip_and_apply() {
     );
     let built = Monitor::new(&r, &m, "inline", 0).unwrap_or_else(|e| panic!("{e}"));
     let fc = built.friction_correction().expect("applied");
-    assert_eq!((fc.coulomb()[1], fc.viscous()[0]), (0.25, 0.125));
+    assert_eq!(
+        (fc.coulomb()[1], fc.viscous()[0]),
+        (0.25, 4.000000000000001e-7)
+    );
     assert!(
         !back.apply("other", &mut m),
         "no thresholds for another name"

@@ -1574,6 +1574,13 @@ fn scenario_errors_name_the_offending_key() {
             "`friction_correction.coulomb` has 2 entries",
         ),
         (
+            format!(
+                "{base}{ctl}[[monitor]]\nmethod = \"motor_friction_observer\"\nfriction_correction = {{ coulomb = 0.5 }}\n"
+            ),
+            "[[monitor]] #1",
+            "does not apply to the motor friction observer",
+        ),
+        (
             format!("{base}{ctl}[[obstacles]]\nkind = \"wal\"\n"),
             "[[obstacles]] #1",
             "\"wal\"",

@@ -18,8 +18,10 @@ use super::time_step;
 /// K_J^-1 tau_J` (25) at 1 kHz turns 0.3 N m of `tau_J` noise into about 0.1 rad/s on a
 /// 2000 N m/rad joint); the `tanh` with smoothing velocity `v_s` fades the Coulomb term out
 /// where the sign is unknown (at rest, where stiction may hold any torque up to the
-/// breakaway level). Fill [`super::JointState::tau_f`] with the result, and every method
-/// subtracts it from its driving torque. Fixed cost, no allocation.
+/// breakaway level). Fill [`super::JointState::tau_f`] with the result, and every method that
+/// reads a driving torque (`tau_m` or `tau_J`) subtracts it; the motor friction observer,
+/// which estimates the motor side's friction itself, does not read it. Fixed cost, no
+/// allocation.
 #[derive(Clone, Debug)]
 pub struct FrictionCorrection<const N: usize> {
     n: usize,
