@@ -1090,13 +1090,14 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         title: "Fig. 17: a 2.4 kg payload identified at the flange during motion".into(),
         paper: "f_x = f_y = 0, f_z = -2.4 g = -23.54 N (the payload's weight) reconstructed during motion".into(),
         ours: format!(
-            "0.5 Hz low-passed, link friction identified and corrected: max |f_z + 23.54 N| = {:.2} N ({:.1} %), max |f_x|, |f_y| = {:.2} N ({:.2}-{:.2} N over {} seeds: at the target); uncorrected: {:.2} N, {:.2} N",
+            "0.5 Hz low-passed, link friction identified and corrected: max |f_z + 23.54 N| = {:.2} N ({:.1} %), max |f_x|, |f_y| = {:.2} N ({:.2}-{:.2} N over {} seeds, {} of them within 0.5 N); uncorrected: {:.2} N, {:.2} N",
             e.z,
             100.0 * e.z / fz.abs(),
             e.xy,
             spread.iter().map(|x| x.xy).fold(e.xy, f64::min),
             spread.iter().map(|x| x.xy).fold(e.xy, f64::max),
             spread.len() + 1,
+            spread.iter().map(|x| x.xy).chain([e.xy]).filter(|x| *x <= 0.5).count(),
             uncorrected.z,
             uncorrected.xy
         ),
