@@ -157,9 +157,6 @@ struct FrictionInertia<const N: usize> {
     at: JointVector<N>,
     m: SMatrix<f64, N, N>,
     cholesky: Option<Cholesky<f64, Const<N>>>,
-    /// Per flexible joint, its spring mode `omega_J = sqrt(K_J (1/B + (M^-1)_ii))` [rad/s]
-    /// (0 for rigid joints and when `M` has no factor).
-    omega: [f64; N],
 }
 
 /// A simulated robot: the true model, its joint parameters and the state.
@@ -182,6 +179,8 @@ pub struct Simulator<const N: usize> {
     /// `M(q)` for the friction impulse and the `q` it was computed at.
     /// with its Cholesky factor (unused slots padded with 1 on the diagonal), if positive definite.
     friction_inertia: Option<FrictionInertia<N>>,
+    /// The joints' spring modes for the stuck-joint rule and the `q` they were computed at.
+    joint_modes: Option<(JointVector<N>, [f64; N])>,
     /// The friction torques of the last step (link side `tau_F,q`, motor side
     /// `tau_F,theta`), carried as constant torques into the next step's RK4 stages.
     carried: (JointVector<N>, JointVector<N>),
@@ -191,6 +190,10 @@ pub struct Simulator<const N: usize> {
 /// couples an impulse of `h (F_c + F_s)` per joint, so its relative error stays about
 /// `|dM/dq| 1e-3` of that.
 pub const FRICTION_INERTIA_TOLERANCE: f64 = 1e-3;
+
+/// How far [rad] `q` may move before the joint spring modes of the stuck-joint rule are
+/// recomputed (they change by a few % over it; the rule only compares them with `2 / h`).
+pub const JOINT_MODE_TOLERANCE: f64 = 0.05;
 
 /// Above this `omega_J h` a stuck joint does not carry its holding torque into the next
 /// step (see `apply_friction`): RK4's response to a constant torque on the spring mode,
@@ -210,6 +213,7 @@ impl<const N: usize> Simulator<N> {
             ws: Workspace::new(),
             stuck: [false; N],
             friction_inertia: None,
+            joint_modes: None,
             carried: (JointVector::zeros(), JointVector::zeros()),
         }
     }
@@ -361,30 +365,30 @@ impl<const N: usize> Simulator<N> {
     fn apply_friction(&mut self, x0: &SimState<N>, x: &mut SimState<N>, h: f64) -> JointVector<N> {
         let n = self.model.dof();
         let (carried_q, carried_theta) = self.carried;
-        // The joints' spring modes for the motor side (the link side reads them below).
-        let omega_motor = if self.flexible {
-            self.friction_inertia_cached(&x0.q).omega
-        } else {
-            [0.0; N]
-        };
+        // The joints' spring modes, for stuck joints only (computed at most once per M).
+        let mut omega: Option<[f64; N]> = None;
         if self.flexible {
             for i in 0..n {
-                let f = &self.params.motor_friction[i];
+                let f = self.params.motor_friction[i];
                 let w = 1.0 / self.params.motor_inertia[i];
                 let v_free = x.theta_dot[i] + w * h * carried_theta[i];
+                let level = if f.is_zero() { 0.0 } else { f.level(v_free) };
                 let l = if f.is_zero() {
                     0.0
                 } else {
-                    implicit_impulse(v_free, w, h, f.level(v_free), f.viscous)
+                    implicit_impulse(v_free, w, h, level, f.viscous)
                 };
                 let correction = l - h * carried_theta[i];
                 x.theta_dot[i] -= w * correction;
                 x.theta[i] -= 0.5 * h * w * correction;
                 // As on the link side: a stuck motor carries its hold only while its joint's
                 // mode is resolved (omega_J h <= 2).
-                let stuck = !f.is_zero() && v_free.abs() <= w * h * f.level(v_free);
-                let fast = omega_motor[i] * h > STUCK_CARRY_OMEGA_H;
-                self.carried.1[i] = if stuck && fast { 0.0 } else { l / h };
+                let stuck = !f.is_zero() && v_free.abs() <= w * h * level;
+                let fast = stuck && {
+                    let o = *omega.get_or_insert_with(|| self.joint_modes(&x0.q));
+                    o[i] * h > STUCK_CARRY_OMEGA_H
+                };
+                self.carried.1[i] = if fast { 0.0 } else { l / h };
             }
         }
         let laws: [[FrictionModel; 2]; N] = core::array::from_fn(|i| {
@@ -407,7 +411,7 @@ impl<const N: usize> Simulator<N> {
             return JointVector::zeros();
         }
         let cache = self.friction_inertia_cached(&x0.q);
-        let (m, omega) = (cache.m, cache.omega);
+        let m = cache.m;
         let v_after = x.qd;
         // The velocity without this step's friction: add back what the carried torques took.
         // Without a factor of M (not positive definite) that cannot be undone: this step then
@@ -441,7 +445,11 @@ impl<const N: usize> Simulator<N> {
         self.carried.0 = m * (v_star - v) / h;
         for i in 0..N {
             let frictionless = i >= n || (laws[i][0].is_zero() && laws[i][1].is_zero());
-            if !carry || frictionless || (stuck[i] && omega[i] * h > STUCK_CARRY_OMEGA_H) {
+            let fast = stuck[i] && !frictionless && {
+                let o = *omega.get_or_insert_with(|| self.joint_modes(&x0.q));
+                o[i] * h > STUCK_CARRY_OMEGA_H
+            };
+            if !carry || frictionless || fast {
                 self.carried.0[i] = 0.0;
             }
         }
@@ -548,7 +556,6 @@ impl<const N: usize> Simulator<N> {
         if !fresh {
             self.friction_inertia = None;
         }
-        let (flexible, params) = (self.flexible, &self.params);
         self.friction_inertia.get_or_insert_with(|| {
             let n = self.model.dof();
             let m = *dynamics::crba(&self.model, &mut self.ws, q);
@@ -556,26 +563,43 @@ impl<const N: usize> Simulator<N> {
             for i in n..N {
                 padded[(i, i)] = 1.0;
             }
-            let cholesky = padded.cholesky();
-            let mut omega = [0.0; N];
-            if let (true, Some(c)) = (flexible, &cholesky) {
-                for (i, w) in omega.iter_mut().enumerate().take(n) {
-                    let (k, b) = (params.stiffness[i], params.motor_inertia[i]);
-                    if k > 0.0 && b > 0.0 {
-                        let mut e = JointVector::<N>::zeros();
-                        e[i] = 1.0;
-                        let minv_ii = c.solve(&e)[i];
-                        *w = (k * (1.0 / b + minv_ii)).sqrt();
-                    }
-                }
-            }
             FrictionInertia {
                 at: *q,
                 m,
-                cholesky,
-                omega,
+                cholesky: padded.cholesky(),
             }
         })
+    }
+
+    /// Per flexible joint, its spring mode `omega_J = sqrt(K_J (1/B + (M^-1)_ii))` [rad/s]
+    /// (0 for rigid joints and when `M` has no factor) near `q`: kept while `q` moves less
+    /// than [`JOINT_MODE_TOLERANCE`], since only `omega_J h > 2` is asked of it.
+    fn joint_modes(&mut self, q: &JointVector<N>) -> [f64; N] {
+        if let Some((at, o)) = &self.joint_modes {
+            if (q - at).amax() <= JOINT_MODE_TOLERANCE {
+                return *o;
+            }
+        }
+        let n = self.model.dof();
+        let (flexible, k, b) = (
+            self.flexible,
+            self.params.stiffness,
+            self.params.motor_inertia,
+        );
+        let cache = self.friction_inertia_cached(q);
+        let mut omega = [0.0; N];
+        if let (true, Some(c)) = (flexible, &cache.cholesky) {
+            for (i, w) in omega.iter_mut().enumerate().take(n) {
+                if k[i] > 0.0 && b[i] > 0.0 {
+                    let mut e = JointVector::<N>::zeros();
+                    e[i] = 1.0;
+                    let minv_ii = c.solve(&e)[i];
+                    *w = (k[i] * (1.0 / b[i] + minv_ii)).sqrt();
+                }
+            }
+        }
+        self.joint_modes = Some((*q, omega));
+        omega
     }
 
     /// Mechanical energy of the robot: link kinetic + gravity potential, plus motor kinetic
