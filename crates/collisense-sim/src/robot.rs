@@ -4,7 +4,7 @@
 
 use collisense_core::{JointVector, Model, Workspace, dynamics, linalg};
 use collisense_model::Profile;
-use nalgebra::{Cholesky, Const, SMatrix};
+use nalgebra::SMatrix;
 
 use crate::friction::{FrictionModel, implicit_impulse};
 
@@ -151,12 +151,11 @@ pub fn no_load<const N: usize>(
     JointVector::zeros()
 }
 
-/// `M(q)` at `at` for the friction impulse, and its Cholesky factor.
+/// `M(q)` at `at` for the friction impulse.
 #[derive(Clone, Debug)]
 struct FrictionInertia<const N: usize> {
     at: JointVector<N>,
     m: SMatrix<f64, N, N>,
-    cholesky: Option<Cholesky<f64, Const<N>>>,
 }
 
 /// A simulated robot: the true model, its joint parameters and the state.
@@ -410,18 +409,25 @@ impl<const N: usize> Simulator<N> {
             self.stuck = [false; N];
             return JointVector::zeros();
         }
-        let cache = self.friction_inertia_cached(&x0.q);
-        let m = cache.m;
+        let m = self.friction_inertia(&x0.q);
         let v_after = x.qd;
-        // The velocity without this step's friction: add back what the carried torques took.
-        // Without a factor of M (not positive definite) that cannot be undone: this step then
-        // counts the carried torque twice, and nothing is carried into the next.
-        let (v_star, carry) = match (&cache.cholesky, carried_any) {
-            (Some(c), true) => (v_after + c.solve(&(carried_q * h)), true),
-            (None, true) => (v_after, false),
-            (_, false) => (v_after, true),
-        };
-        let Some((v, stuck)) = self.link_friction_velocity(&x0.q, &v_star, &laws, h) else {
+        // The momentum without this step's friction: add back the impulse the carried torques
+        // took, p* = M v_after + h tau_carried (exact, no solve). The velocity v* itself only
+        // sets the Stribeck level and the first guess of the signs and stuck joints, so its
+        // diagonal estimate v_after + h tau_carried / M_ii serves (the active set settles the
+        // signs from p*).
+        let impulse = carried_q * h;
+        let p_star = m * v_after + impulse;
+        let v_star = JointVector::<N>::from_fn(|i, _| {
+            let mii = m[(i, i)];
+            if mii > 0.0 {
+                v_after[i] + impulse[i] / mii
+            } else {
+                v_after[i]
+            }
+        });
+        let Some((v, stuck)) = self.link_friction_velocity(&x0.q, &v_star, &p_star, &laws, h)
+        else {
             self.carried.0 = JointVector::zeros();
             return JointVector::zeros();
         };
@@ -442,14 +448,14 @@ impl<const N: usize> Simulator<N> {
         // settles while omega_J h <= 2 (the default step), but would grow past sqrt(6). Beyond
         // 2 a stuck joint carries nothing, and the impulse alone holds it exactly. Joints
         // without friction carry exactly zero.
-        self.carried.0 = m * (v_star - v) / h;
+        self.carried.0 = (p_star - m * v) / h;
         for i in 0..N {
             let frictionless = i >= n || (laws[i][0].is_zero() && laws[i][1].is_zero());
             let fast = stuck[i] && !frictionless && {
                 let o = *omega.get_or_insert_with(|| self.joint_modes(&x0.q));
                 o[i] * h > STUCK_CARRY_OMEGA_H
             };
-            if !carry || frictionless || fast {
+            if frictionless || fast {
                 self.carried.0[i] = 0.0;
             }
         }
@@ -466,12 +472,13 @@ impl<const N: usize> Simulator<N> {
         &mut self,
         q: &JointVector<N>,
         v_star: &JointVector<N>,
+        p_star: &JointVector<N>,
         laws: &[[FrictionModel; 2]; N],
         h: f64,
     ) -> Option<(JointVector<N>, [bool; N])> {
         let n = self.model.dof();
         let m = self.friction_inertia(q);
-        let p_star = m * v_star;
+        let p_star = *p_star;
         let active: [bool; N] =
             core::array::from_fn(|i| i < n && !(laws[i][0].is_zero() && laws[i][1].is_zero()));
         // Per joint: sliding level (Stribeck at v*), holding level (at rest), viscous.
@@ -556,19 +563,11 @@ impl<const N: usize> Simulator<N> {
         if !fresh {
             self.friction_inertia = None;
         }
-        self.friction_inertia.get_or_insert_with(|| {
-            let n = self.model.dof();
-            let m = *dynamics::crba(&self.model, &mut self.ws, q);
-            let mut padded = m;
-            for i in n..N {
-                padded[(i, i)] = 1.0;
-            }
-            FrictionInertia {
+        self.friction_inertia
+            .get_or_insert_with(|| FrictionInertia {
                 at: *q,
-                m,
-                cholesky: padded.cholesky(),
-            }
-        })
+                m: *dynamics::crba(&self.model, &mut self.ws, q),
+            })
     }
 
     /// Per flexible joint, its spring mode `omega_J = sqrt(K_J (1/B + (M^-1)_ii))` [rad/s]
@@ -586,9 +585,13 @@ impl<const N: usize> Simulator<N> {
             self.params.stiffness,
             self.params.motor_inertia,
         );
-        let cache = self.friction_inertia_cached(q);
+        // M with its unused slots padded (1 on the diagonal), factored.
+        let mut padded = self.friction_inertia(q);
+        for i in n..N {
+            padded[(i, i)] = 1.0;
+        }
         let mut omega = [0.0; N];
-        if let (true, Some(c)) = (flexible, &cache.cholesky) {
+        if let (true, Some(c)) = (flexible, padded.cholesky()) {
             for (i, w) in omega.iter_mut().enumerate().take(n) {
                 if k[i] > 0.0 && b[i] > 0.0 {
                     let mut e = JointVector::<N>::zeros();

@@ -1059,29 +1059,23 @@ fn stribeck_viscous_friction_curve() {
     let v_star = 0.5 * (lo + hi);
     let h = 1e-4;
     let (_, qd, qd_earlier) = run(4.5, h, 5.0);
-    // The simulator takes the Stribeck level at the velocity before the step's friction
-    // impulse (friction.rs), which exceeds the sliding velocity by what one friction-free
-    // RK4 step adds, h a_free with a_free = (M^-1 tau)_1 (17 rad/s^2 here: joints 3, 5 and 7
-    // are light, their axes within 0.3-0.7 rad of joint 1's, so that (M^-1)_11 = 3.8 against
-    // 1 / M_11 = 0.63).
-    // The level is then low by |dF_s/dv| h a_free, and the velocity high by that over the
-    // law's slope: a first-order error, 8.8e-4 rad/s at h = 1e-4 s (8.6e-3 at 1e-3, 7.7e-5
-    // at 1e-5 when run).
-    let mut sliding = V::zeros();
-    sliding[0] = v_star;
-    let a_free = dynamics::aba(
-        &robot.model,
-        &mut Workspace::<N>::new(),
-        &q0,
-        &sliding,
-        &drive(4.5),
-    )[0];
+    // The simulator takes the Stribeck level at its estimate of the velocity before the
+    // step's friction, v* = v_after + h tau_carried,1 / M_11 (robot.rs: the RK4 stages carry
+    // the last step's friction torque, the estimate adds it back along the diagonal). In
+    // steady sliding v_after is the sliding velocity and the carried torque the friction
+    // itself, 4.5 N m against the drive, so v* exceeds the sliding velocity by h 4.5 / M_11
+    // (2.8e-4 rad/s at h = 1e-4 s; M_11 = 1.58 kg m^2).
+    // The level is then low by |dF_s/dv| h 4.5 / M_11, and the velocity high by that over
+    // the law's slope: a first-order error, 1.5e-4 rad/s here. (With the whole friction as
+    // an impulse after friction-free stages, v* exceeded it by h a_free, a_free = (M^-1
+    // tau)_1 = 17 rad/s^2 with the light joints 3, 5 and 7 near joint 1's axis: 8.8e-4.)
+    let m11 = dynamics::crba(&robot.model, &mut Workspace::<N>::new(), &q0)[(0, 0)];
     let stribeck_slope = 2.0 * v_star / 0.25 * (-(v_star / 0.5f64).powi(2)).exp();
     let law_slope = f.viscous - stribeck_slope;
-    let predicted = stribeck_slope * h * a_free / law_slope;
+    let predicted = stribeck_slope * h * (4.5 / m11) / law_slope;
     println!(
         "steady sliding {:.7} rad/s, law {v_star:.7} rad/s (Coulomb + viscous alone: 0.5): \
-         off by {:.3e}, first-order prediction {predicted:.3e} (a_free {a_free:.2} rad/s^2)",
+         off by {:.3e}, first-order prediction {predicted:.3e} (M_11 {m11:.3} kg m^2)",
         qd[0],
         qd[0] - v_star,
     );
@@ -1089,7 +1083,7 @@ fn stribeck_viscous_friction_curve() {
     // exp(-10.4) of 0.39 rad/s, 1e-5 rad/s, after 5 s; the last 0.5 s show it.
     assert!((qd[0] - qd_earlier[0]).abs() < 2e-5, "not steady yet");
     // The departure from the law is the predicted first-order one, to its own second order
-    // (h a_free / v = 0.4 %) and the neglected coupling of the held joints: 10 %.
+    // and the coupling of the held joints, whose stuck holds are carried too: 10 %.
     assert!(
         ((qd[0] - v_star) - predicted).abs() < 0.1 * predicted,
         "slides at {} rad/s, the law says {v_star} + {predicted}",
