@@ -937,12 +937,7 @@ fn identify_link_friction(
 ) -> Result<FrictionParameters<N>, LoadError> {
     let (mut cal, robot, file) = src.load("fig17_friction_calibration")?;
     cal.seed += seed_offset;
-    let bad = |m: String| LoadError {
-        file: file.clone(),
-        line: None,
-        element: "[[monitor]] #1".into(),
-        message: m,
-    };
+    let bad = |m: String| first_monitor_error(&file, m);
     let n = robot.model.dof();
     let (_, cs) = run(&cal, robot, &file)?;
     let mut fit = FrictionFit::<N>::new(n, FRICTION_FIT_MIN_SPEED, velocity_filter_hz)
@@ -952,6 +947,16 @@ fn identify_link_friction(
             .map_err(|e| bad(e.to_string()))?;
     }
     Ok(fit.solve())
+}
+
+/// An error about the first `[[monitor]]` of the scenario `file`.
+fn first_monitor_error(file: &str, message: String) -> LoadError {
+    LoadError {
+        file: file.to_owned(),
+        line: None,
+        element: "[[monitor]] #1".into(),
+        message,
+    }
 }
 
 /// `sc` with its first monitor's friction correction set to the fitted `f` (the other
@@ -978,12 +983,7 @@ fn with_friction_correction(
 pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     let fz = -2.4 * 9.81;
     let (mut sc, robot, file) = src.load("fig17_payload")?;
-    let bad = |m: String| LoadError {
-        file: file.clone(),
-        line: None,
-        element: "[[monitor]] #1".into(),
-        message: m,
-    };
+    let bad = |m: String| first_monitor_error(&file, m);
     let n = robot.model.dof();
     let correction = sc.monitor[0]
         .friction_correction

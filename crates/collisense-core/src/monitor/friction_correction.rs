@@ -28,9 +28,59 @@ pub struct FrictionCorrection<const N: usize> {
     coulomb: JointVector<N>,
     viscous: JointVector<N>,
     smoothing: f64,
+    velocity: FrictionVelocity<N>,
+    out: JointVector<N>,
+}
+
+/// The link velocity as the friction correction (and its fit) read it: low-passed, with the
+/// clock of the samples. Shared so that the fit sees exactly what the correction will.
+#[derive(Clone, Debug)]
+pub(super) struct FrictionVelocity<const N: usize> {
     filter: FirstOrderFilter<N>,
     last_t: Option<f64>,
-    out: JointVector<N>,
+}
+
+impl<const N: usize> FrictionVelocity<N> {
+    /// For `n <= N` joints and a low pass at `hz` (finite, > 0).
+    pub(super) fn new(n: usize, hz: f64) -> Result<Self, SampleError> {
+        if n > N {
+            return Err(SampleError::BadParameter {
+                what: "more joints than the capacity",
+            });
+        }
+        if !(hz.is_finite() && hz > 0.0) {
+            return Err(SampleError::BadParameter {
+                what: "friction velocity filter must be finite and > 0 Hz",
+            });
+        }
+        Ok(FrictionVelocity {
+            filter: FirstOrderFilter::new(FilterKind::LowPass, hz),
+            last_t: None,
+        })
+    }
+
+    /// Forgets the filter and the clock.
+    pub(super) fn reset(&mut self) {
+        self.filter.reset();
+        self.last_t = None;
+    }
+
+    /// The low-passed velocity after `qd` at `t` (checked finite by the caller). A time that
+    /// does not advance is refused and changes nothing.
+    pub(super) fn step(
+        &mut self,
+        n: usize,
+        t: f64,
+        qd: &JointVector<N>,
+    ) -> Result<JointVector<N>, SampleError> {
+        let dt = match self.last_t {
+            Some(t0) => time_step(t0, t)?,
+            None if t.is_finite() => 0.0,
+            None => return Err(SampleError::BadTime { dt: t }),
+        };
+        self.last_t = Some(t);
+        Ok(*self.filter.step(n, qd, dt))
+    }
 }
 
 impl<const N: usize> FrictionCorrection<N> {
@@ -44,11 +94,7 @@ impl<const N: usize> FrictionCorrection<N> {
         smoothing: f64,
         velocity_filter_hz: f64,
     ) -> Result<Self, SampleError> {
-        if n > N {
-            return Err(SampleError::BadParameter {
-                what: "more joints than the capacity",
-            });
-        }
+        let velocity = FrictionVelocity::new(n, velocity_filter_hz)?;
         for i in 0..n {
             if !(coulomb[i].is_finite() && coulomb[i] >= 0.0) {
                 return Err(SampleError::BadParameter {
@@ -66,18 +112,12 @@ impl<const N: usize> FrictionCorrection<N> {
                 what: "friction smoothing velocity must be finite and > 0",
             });
         }
-        if !(velocity_filter_hz.is_finite() && velocity_filter_hz > 0.0) {
-            return Err(SampleError::BadParameter {
-                what: "friction velocity filter must be finite and > 0 Hz",
-            });
-        }
         Ok(FrictionCorrection {
             n,
             coulomb,
             viscous,
             smoothing,
-            filter: FirstOrderFilter::new(FilterKind::LowPass, velocity_filter_hz),
-            last_t: None,
+            velocity,
             out: JointVector::zeros(),
         })
     }
@@ -94,8 +134,7 @@ impl<const N: usize> FrictionCorrection<N> {
 
     /// Forgets the velocity filter (the next sample initialises it).
     pub fn reset(&mut self) {
-        self.filter.reset();
-        self.last_t = None;
+        self.velocity.reset();
     }
 
     /// Consumes the link velocity `qd` at time `t` and returns `tau_F^`. A non-finite
@@ -110,13 +149,7 @@ impl<const N: usize> FrictionCorrection<N> {
                 });
             }
         }
-        let dt = match self.last_t {
-            Some(t0) => time_step(t0, t)?,
-            None if t.is_finite() => 0.0,
-            None => return Err(SampleError::BadTime { dt: t }),
-        };
-        self.last_t = Some(t);
-        let v = *self.filter.step(n, qd, dt);
+        let v = self.velocity.step(n, t, qd)?;
         for i in 0..n {
             self.out[i] = self.coulomb[i] * ComplexField::tanh(v[i] / self.smoothing)
                 + self.viscous[i] * v[i];

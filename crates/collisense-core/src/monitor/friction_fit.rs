@@ -1,10 +1,9 @@
 use nalgebra::ComplexField;
 
-use crate::detection::{FilterKind, FirstOrderFilter};
 use crate::error::SampleError;
 use crate::model::JointVector;
 
-use super::time_step;
+use super::friction_correction::FrictionVelocity;
 
 /// Identifies the parameters of a [`super::FrictionCorrection`] from a collision-free run.
 ///
@@ -22,8 +21,7 @@ use super::time_step;
 pub struct FrictionFit<const N: usize> {
     n: usize,
     min_speed: f64,
-    filter: FirstOrderFilter<N>,
-    last_t: Option<f64>,
+    velocity: FrictionVelocity<N>,
     // Per joint: sum 1, sum |v| (= sum sgn(v) v), sum v^2, sum -mu sgn(v), sum -mu v, sum mu^2.
     count: [usize; N],
     s_abs: [f64; N],
@@ -51,26 +49,16 @@ impl<const N: usize> FrictionFit<N> {
     /// For `n` joints, skipping samples slower than `min_speed` [rad/s] (> 0), with the
     /// velocity low-passed at `velocity_filter_hz` (> 0).
     pub fn new(n: usize, min_speed: f64, velocity_filter_hz: f64) -> Result<Self, SampleError> {
-        if n > N {
-            return Err(SampleError::BadParameter {
-                what: "more joints than the capacity",
-            });
-        }
+        let velocity = FrictionVelocity::new(n, velocity_filter_hz)?;
         if !(min_speed.is_finite() && min_speed > 0.0) {
             return Err(SampleError::BadParameter {
                 what: "friction fit minimum speed must be finite and > 0",
             });
         }
-        if !(velocity_filter_hz.is_finite() && velocity_filter_hz > 0.0) {
-            return Err(SampleError::BadParameter {
-                what: "friction velocity filter must be finite and > 0 Hz",
-            });
-        }
         Ok(FrictionFit {
             n,
             min_speed,
-            filter: FirstOrderFilter::new(FilterKind::LowPass, velocity_filter_hz),
-            last_t: None,
+            velocity,
             count: [0; N],
             s_abs: [0.0; N],
             s_vv: [0.0; N],
@@ -83,8 +71,7 @@ impl<const N: usize> FrictionFit<N> {
     /// Starts another run (a new recording): forgets the velocity filter and the last time,
     /// keeps the sums, so that several collision-free runs make one fit.
     pub fn new_run(&mut self) {
-        self.filter.reset();
-        self.last_t = None;
+        self.velocity.reset();
     }
 
     /// Adds one sample: time, link velocity `qd` and the residual `mu` of an observer run
@@ -111,13 +98,7 @@ impl<const N: usize> FrictionFit<N> {
                 });
             }
         }
-        let dt = match self.last_t {
-            Some(t0) => time_step(t0, t)?,
-            None if t.is_finite() => 0.0,
-            None => return Err(SampleError::BadTime { dt: t }),
-        };
-        self.last_t = Some(t);
-        let v = *self.filter.step(n, qd, dt);
+        let v = self.velocity.step(n, t, qd)?;
         for i in 0..n {
             if v[i].abs() < self.min_speed {
                 continue;
