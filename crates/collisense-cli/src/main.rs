@@ -565,8 +565,7 @@ fn replay(
     if let Some(t) = thresholds {
         let cal = calibration_file(t)?;
         for m in &mut cfg.monitor {
-            let name = m.name.clone().unwrap_or_else(|| format!("{:?}", m.method));
-            cal.apply(&name, m);
+            cal.apply(&m.label(), m);
         }
     }
     let mut mons = collisense_model::monitors::monitors_from_file(
@@ -819,8 +818,7 @@ fn calibrate(
                 for m in &mut cfg.monitor {
                     m.thresholds = None;
                     // With --friction, the thresholds are those of the corrected residual.
-                    let name = m.name.clone().unwrap_or_else(|| format!("{:?}", m.method));
-                    if let Some((f, _)) = fitted.get(&name) {
+                    if let Some((f, _)) = fitted.get(&m.label()) {
                         m.friction_correction = Some(f.clone());
                     }
                 }

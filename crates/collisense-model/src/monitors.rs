@@ -154,6 +154,16 @@ fn default_friction_filter_hz() -> f64 {
     DEFAULT_FRICTION_FILTER_HZ
 }
 
+impl MonitorConfig {
+    /// The monitor's label: its `name`, else the method's (what outputs and calibration
+    /// files are keyed by).
+    pub fn label(&self) -> String {
+        self.name
+            .clone()
+            .unwrap_or_else(|| format!("{:?}", self.method))
+    }
+}
+
 fn default_gain() -> PerJoint {
     PerJoint::Scalar(25.0)
 }
@@ -461,7 +471,7 @@ impl<const N: usize> Monitor<N> {
             None => None,
         };
         Ok(Monitor {
-            name: c.name.clone().unwrap_or_else(|| format!("{:?}", c.method)),
+            name: c.label(),
             method: c.method,
             core,
             detector,

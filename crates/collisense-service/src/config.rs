@@ -133,10 +133,7 @@ impl ServeConfig {
 
     /// The monitor's name (its `name`, else the method's).
     pub fn monitor_name(&self) -> String {
-        self.monitor
-            .name
-            .clone()
-            .unwrap_or_else(|| format!("{:?}", self.monitor.method))
+        self.monitor.label()
     }
 
     /// Loads the robot: URDF plus profile (given, or beside the URDF).

@@ -351,15 +351,17 @@ impl<const N: usize> Simulator<N> {
     /// joint, either sticking (`qd_i = 0`, `|lambda_i| <= h (F_c + F_s)`) or sliding
     /// (`lambda_i = h tau_F(qd_i)`, the Stribeck excess taken at `qd*_i`), found by
     /// [`Simulator::link_friction_velocity`]. Here `qd*` is the velocity without friction:
-    /// the RK4 step already applied the carried torques, so they are taken out of `x` first,
-    /// and only the difference `lambda - h tau_carried` acts as an impulse. (Applying the
+    /// the RK4 step already applied the carried torques, so their impulse is added back
+    /// first (as the momentum `M qd* = M qd + h tau_carried`), and only the difference
+    /// `lambda - h tau_carried` acts as an impulse. (Applying the
     /// whole friction as an impulse after the stages is only first order in the step: on a
     /// light wrist link whose spring mode the step resolves at `omega_J h = 2`, the sampled
     /// joint torque then carried 0.38 of a 0.5 N m sliding friction; carried, it carries all
     /// of it.) Positions move by `h/2` times the correction's velocity change (a constant
     /// torque over the step), and a link at rest that ends the step stuck keeps its position
     /// (exact for sticking; the half-step rule is exact only for a constant acceleration, and
-    /// would let a stuck light link creep). The lambdas are carried into the next step.
+    /// would let a stuck light link creep). The lambdas are carried into the next step, but
+    /// for stuck joints whose spring mode the step does not resolve (below).
     /// Returns the link acceleration the correction caused.
     fn apply_friction(&mut self, x0: &SimState<N>, x: &mut SimState<N>, h: f64) -> JointVector<N> {
         let n = self.model.dof();
@@ -371,18 +373,18 @@ impl<const N: usize> Simulator<N> {
                 let f = self.params.motor_friction[i];
                 let w = 1.0 / self.params.motor_inertia[i];
                 let v_free = x.theta_dot[i] + w * h * carried_theta[i];
-                let level = if f.is_zero() { 0.0 } else { f.level(v_free) };
-                let l = if f.is_zero() {
-                    0.0
+                let (level, l) = if f.is_zero() {
+                    (0.0, 0.0)
                 } else {
-                    implicit_impulse(v_free, w, h, level, f.viscous)
+                    let level = f.level(v_free);
+                    (level, implicit_impulse(v_free, w, h, level, f.viscous))
                 };
                 let correction = l - h * carried_theta[i];
                 x.theta_dot[i] -= w * correction;
                 x.theta[i] -= 0.5 * h * w * correction;
                 // As on the link side: a stuck motor carries its hold only while its joint's
                 // mode is resolved (omega_J h <= 2).
-                let stuck = !f.is_zero() && v_free.abs() <= w * h * level;
+                let stuck = level > 0.0 && v_free.abs() <= w * h * level;
                 let fast = stuck && {
                     let o = *omega.get_or_insert_with(|| self.joint_modes(&x0.q));
                     o[i] * h > STUCK_CARRY_OMEGA_H
@@ -441,7 +443,7 @@ impl<const N: usize> Simulator<N> {
             }
         }
         self.stuck = stuck;
-        // lambda = M (v* - v), carried as the torque lambda / h. A sliding joint carries its
+        // lambda = p* - M v, carried as the torque lambda / h. A sliding joint carries its
         // law's torque. A stuck joint's holding torque is whatever stops the link; carried, it
         // is fed back on itself through the stages of its spring mode, by 1 - alpha per step
         // with alpha = 1 - (omega_J h)^2 / 6 RK4's response to a constant torque there: that
