@@ -615,6 +615,37 @@ fn default_cartesian_damping<const N: usize>(
     }))
 }
 
+/// The stiffest joint spring mode `max_i sqrt(K_i (1/B_i + (M^-1)_ii))` [rad/s] and the
+/// fastest joint damping rate `max_i D_i (1/B_i + (M^-1)_ii)` [1/s] at `q0`. `(M^-1)_ii`, the
+/// inverse of the inertia the joint's torque meets with the other joints free, is at least
+/// `1 / M_ii` (much more for a light link beside heavy ones).
+fn joint_mode_rates<const N: usize>(
+    model: &Model<N>,
+    params: &JointParams<N>,
+    q0: &JointVector<N>,
+) -> (f64, f64) {
+    let n = model.dof();
+    let mut m = *dynamics::crba(model, &mut Workspace::<N>::new(), q0);
+    for i in n..N {
+        m[(i, i)] = 1.0;
+    }
+    let minv = m.try_inverse();
+    let mut omega_joint: f64 = 0.0;
+    let mut damping_rate: f64 = 0.0;
+    for i in 0..n {
+        let inv = match &minv {
+            Some(mi) => mi[(i, i)].max(0.0),
+            None => 1.0 / m[(i, i)].max(1e-6),
+        };
+        if params.stiffness[i] > 0.0 {
+            let b = params.motor_inertia[i].max(1e-9);
+            omega_joint = omega_joint.max((params.stiffness[i] * (1.0 / b + inv)).sqrt());
+            damping_rate = damping_rate.max(params.damping[i] * (1.0 / b + inv));
+        }
+    }
+    (omega_joint, damping_rate)
+}
+
 /// Chooses the simulation step from the joint and contact stiffness, with a whole number of
 /// steps per sample: `omega_J h <= 2` and `(D_J / M) h <= 2` for the stiffest joint mode (inside RK4's stability
 /// limit of 2.83; a mode that fast, e.g. a light wrist on its spring at several hundred Hz,
@@ -627,17 +658,7 @@ fn choose_substeps<const N: usize>(
     contact_stiffness: f64,
     ts: f64,
 ) -> usize {
-    let m = *dynamics::crba(model, &mut Workspace::<N>::new(), q0);
-    let mut omega_joint: f64 = 0.0;
-    let mut damping_rate: f64 = 0.0;
-    for i in 0..model.dof() {
-        let mii = m[(i, i)].max(1e-6);
-        if params.stiffness[i] > 0.0 {
-            let b = params.motor_inertia[i].max(1e-9);
-            omega_joint = omega_joint.max((params.stiffness[i] * (1.0 / b + 1.0 / mii)).sqrt());
-            damping_rate = damping_rate.max(params.damping[i] * (1.0 / b + 1.0 / mii));
-        }
-    }
+    let (omega_joint, damping_rate) = joint_mode_rates(model, params, q0);
     // The lightest link a contact can meet reflects about 0.3 kg.
     let omega_contact = if contact_stiffness > 0.0 {
         (contact_stiffness / 0.3).sqrt()
@@ -1128,7 +1149,25 @@ impl<const N: usize> Runner<N> {
             });
         }
         let substeps = match scenario.dt {
-            Some(dt) if dt > 0.0 && dt <= ts => ((ts / dt).round() as usize).max(1),
+            Some(dt) if dt > 0.0 && dt <= ts => {
+                // A step that does not resolve the joint spring mode is refused: beyond
+                // omega_J dt = 2 RK4 distorts the mode, and the friction impulse on a stuck link
+                // pumps energy into its motor (tests/components.rs).
+                let k = ((ts / dt).round() as usize).max(1);
+                let (omega, _) = joint_mode_rates(&true_model, &params, &q0);
+                let h = ts / k as f64;
+                if omega * h > 2.0 {
+                    return Err(err(
+                        file,
+                        "dt",
+                        format!(
+                            "{dt} s ({k} steps per sample, {h:.3e} s each) does not resolve the stiffest joint mode ({omega:.0} rad/s): omega_J dt must be <= 2, so dt <= {:.3e} s",
+                            2.0 / omega
+                        ),
+                    ));
+                }
+                k
+            }
             Some(_) => {
                 return Err(err(
                     file,

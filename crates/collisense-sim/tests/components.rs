@@ -1789,3 +1789,78 @@ fn sliding_link_friction_reaches_the_joint_torque_on_a_light_wrist() {
         assert!(worst[k] < 1e-4, "mu off the friction by {} N m", worst[k]);
     }
 }
+
+/// A stuck joint stays stuck at every step the simulator accepts. The LWR's wrist link 7,
+/// stuck by 0.5 N m of link friction while its motor presses 0.1 N m through the spring
+/// (the joint torque then swings over 0.2 N m, inside what the friction holds), is stepped
+/// at `omega_J h` from 1 to 2 for 2 s: the link does not move. At `omega_J h = 1` the joint
+/// torque stays within the physical 0.2 N m of gravity; coarser steps exaggerate its swing
+/// (by 51 % at 2). Beyond `omega_J h = 2` RK4 distorts the 4700 rad/s mode further and
+/// the friction impulse pumps energy into the motor (at 2.3 the joint torque reached
+/// 1.4 N m, at 2.6 the link broke away, carrying the hold or not), so a scenario `dt` that
+/// large is refused, with the largest step it could have.
+#[test]
+fn a_stuck_wrist_stays_stuck_at_every_step_the_simulator_takes() {
+    let robot = lwr4();
+    let q0 = v(BENT);
+    let mut params = JointParams::<N>::from_profile(&robot.profile_or_rigid());
+    for i in 0..N {
+        params.motor_friction[i] = FrictionModel::default();
+        params.link_friction[i] = FrictionModel::coulomb(0.5);
+    }
+    // The joints' modes K_J (1/B + (M^-1)_ii); joint 7's is the fastest.
+    let m = *dynamics::crba(&robot.model, &mut Workspace::<N>::new(), &q0);
+    let minv = m.try_inverse().expect("M invertible");
+    let modes: Vec<f64> = (0..N)
+        .map(|i| (params.stiffness[i] * (1.0 / params.motor_inertia[i] + minv[(i, i)])).sqrt())
+        .collect();
+    let omega = modes[6];
+    assert!(modes.iter().all(|w| *w <= omega));
+    let g = *dynamics::gravity(&robot.model, &mut Workspace::<N>::new(), &q0);
+    let mut tau = g;
+    tau[6] += 0.1;
+    let mut swings = Vec::new();
+    for omega_h in [1.0, 1.5, 1.75, 2.0] {
+        let h = omega_h / omega;
+        let mut sim = Simulator::new(robot.model.clone(), params.clone(), q0);
+        sim.settle_at(q0);
+        let (mut drift, mut swing) = (0.0f64, 0.0f64);
+        for _ in 0..(2.0 / h).round() as usize {
+            sim.step(h, &tau, &mut collisense_sim::robot::no_load);
+            drift = drift.max((sim.state.q[6] - q0[6]).abs());
+            let tau_j = params.stiffness[6] * (sim.state.theta[6] - sim.state.q[6]);
+            swing = swing.max((tau_j - g[6]).abs());
+        }
+        println!(
+            "omega_J h = {omega_h} (h = {h:.2e} s, omega_J = {omega:.0} rad/s): link 7 drift \
+             {drift:.1e} rad, joint torque up to {swing:.3} N m off gravity"
+        );
+        assert_eq!(drift, 0.0, "omega_J h = {omega_h}: the stuck link moved");
+        assert_eq!(
+            sim.state.qd[6], 0.0,
+            "omega_J h = {omega_h}: the stuck link slides"
+        );
+        swings.push(swing);
+    }
+    // Resolved (omega_J h = 1): twice the push, and the spring's own damping: 0.2 N m, 1 %.
+    assert!(
+        swings[0] <= 0.202,
+        "joint torque {} N m off gravity",
+        swings[0]
+    );
+    // Coarser steps exaggerate the swing of the motor on the stuck link's spring, though the
+    // link holds: measured 0.216, 0.238 and 0.302 N m at 1.5, 1.75 and 2 (the LWR's default
+    // step is at 1.57). Growing with the step, never below the physical 0.2.
+    assert!(
+        swings.windows(2).all(|w| w[1] >= w[0]) && swings[3] < 0.35,
+        "{swings:?}"
+    );
+    // A scenario step beyond the bound is refused, naming the bound.
+    let e = load_error(&format!(
+        "duration = 0.1\ndt = 5.0e-4\nq0 = {}\n[controller]\nkind = \"pd_gravity\"\n",
+        toml_list(&q0)
+    ));
+    println!("{e}");
+    assert_eq!(e.element, "dt", "{e}");
+    assert!(e.message.contains("omega_J dt must be <= 2"), "{e}");
+}
