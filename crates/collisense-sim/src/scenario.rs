@@ -267,7 +267,9 @@ pub struct Scenario {
     pub frictionless: bool,
     /// Duration [s].
     pub duration: f64,
-    /// Simulation step [s] (default: chosen from the joint and contact stiffness).
+    /// Simulation step [s] (default: chosen from the joint and contact stiffness). Rounded to
+    /// a whole number of steps per sample; refused if it does not resolve the stiffest joint
+    /// spring mode (`omega_J h <= 2`).
     pub dt: Option<f64>,
     /// Sensor and control rate [Hz].
     #[serde(default = "default_rate")]
