@@ -14,8 +14,7 @@ use std::time::Instant;
 use clap::{Parser, Subcommand, ValueEnum};
 use collisense_log::{RecordOptions, Recorder, RobotSource};
 use collisense_model::monitors::{
-    CalibrationFile, DEFAULT_FRICTION_FILTER_HZ, FrictionCorrectionConfig, MonitorsFile, PerJoint,
-    ThresholdSpec,
+    CalibrationFile, FrictionCorrectionConfig, MonitorsFile, PerJoint, ThresholdSpec,
 };
 use collisense_model::{LoadError, Robot};
 use collisense_sim::experiments;
@@ -652,6 +651,39 @@ fn replay(
     )
 }
 
+/// For `calibrate`: a recording's joint states, its robot, and the monitors of `cfg_path`
+/// built without thresholds after `configure` has seen each configuration, with their names.
+#[allow(clippy::type_complexity)]
+fn monitors_for(
+    input: &Path,
+    cfg_path: &Path,
+    robot: Option<&Path>,
+    mut configure: impl FnMut(&mut collisense_model::monitors::MonitorConfig),
+) -> Result<
+    (
+        collisense_log::JointStateStream,
+        Robot<N>,
+        Vec<collisense_model::monitors::Monitor<N>>,
+        Vec<String>,
+    ),
+    Failure,
+> {
+    let states = collisense_log::JointStateStream::open(input)?;
+    let robot = replay_robot(robot, None, &states.info)?;
+    let mut cfg = monitors_config(cfg_path)?;
+    for m in &mut cfg.monitor {
+        m.thresholds = None;
+        configure(m);
+    }
+    let mons = collisense_model::monitors::monitors_from_file(
+        &robot,
+        &cfg,
+        &cfg_path.display().to_string(),
+    )?;
+    let names = mons.iter().map(|m| m.name.clone()).collect();
+    Ok((states, robot, mons, names))
+}
+
 /// The slowest low-passed link speed the friction fit of `calibrate --friction` uses [rad/s].
 const FRICTION_FIT_MIN_SPEED: f64 = 0.05;
 
@@ -670,34 +702,13 @@ fn fit_friction(
     let mut fits: BTreeMap<String, (FrictionCorrectionConfig, FrictionFit<N>)> = BTreeMap::new();
     let mut dof = 0;
     for input in inputs {
-        let states = collisense_log::JointStateStream::open(input)?;
-        let robot = replay_robot(robot, None, &states.info)?;
+        // Each monitor's own smoothing and filter, its correction taken out for the fit.
+        let mut settings: Vec<FrictionCorrectionConfig> = Vec::new();
+        let (states, robot, mut mons, names) = monitors_for(input, cfg_path, robot, |m| {
+            settings.push(m.friction_correction.take().unwrap_or_default());
+        })?;
         let n = robot.model.dof();
         dof = n;
-        let mut cfg = monitors_config(cfg_path)?;
-        for m in &mut cfg.monitor {
-            m.thresholds = None;
-        }
-        let settings: Vec<FrictionCorrectionConfig> = cfg
-            .monitor
-            .iter_mut()
-            .map(|m| {
-                m.friction_correction
-                    .take()
-                    .unwrap_or(FrictionCorrectionConfig {
-                        coulomb: PerJoint::Scalar(0.0),
-                        viscous: PerJoint::Scalar(0.0),
-                        smoothing: collisense_model::monitors::DEFAULT_FRICTION_SMOOTHING,
-                        velocity_filter_hz: DEFAULT_FRICTION_FILTER_HZ,
-                    })
-            })
-            .collect();
-        let mut mons = collisense_model::monitors::monitors_from_file(
-            &robot,
-            &cfg,
-            &cfg_path.display().to_string(),
-        )?;
-        let names: Vec<String> = mons.iter().map(|m| m.name.clone()).collect();
         let settle: Vec<f64> = mons
             .iter()
             .map(|m| {
@@ -812,22 +823,12 @@ fn calibrate(
                 }
             }
             Some(cfg_path) => {
-                let states = collisense_log::JointStateStream::open(input)?;
-                let robot = replay_robot(robot, None, &states.info)?;
-                let mut cfg = monitors_config(cfg_path)?;
-                for m in &mut cfg.monitor {
-                    m.thresholds = None;
+                let (states, robot, mut mons, names) = monitors_for(input, cfg_path, robot, |m| {
                     // With --friction, the thresholds are those of the corrected residual.
                     if let Some((f, _)) = fitted.get(&m.label()) {
                         m.friction_correction = Some(f.clone());
                     }
-                }
-                let mut mons = collisense_model::monitors::monitors_from_file(
-                    &robot,
-                    &cfg,
-                    &cfg_path.display().to_string(),
-                )?;
-                let names: Vec<String> = mons.iter().map(|m| m.name.clone()).collect();
+                })?;
                 let n = robot.model.dof();
                 let bar = ui.bar(states.len, "calibrate");
                 replay_into(&robot, states, &mut mons, &bar, |_, _, i, o| {

@@ -139,6 +139,18 @@ pub struct FrictionCorrectionConfig {
     pub velocity_filter_hz: f64,
 }
 
+impl Default for FrictionCorrectionConfig {
+    /// No friction (zero law), with the default smoothing and velocity filter.
+    fn default() -> Self {
+        FrictionCorrectionConfig {
+            coulomb: zero_per_joint(),
+            viscous: zero_per_joint(),
+            smoothing: DEFAULT_FRICTION_SMOOTHING,
+            velocity_filter_hz: DEFAULT_FRICTION_FILTER_HZ,
+        }
+    }
+}
+
 fn zero_per_joint() -> PerJoint {
     PerJoint::Scalar(0.0)
 }
