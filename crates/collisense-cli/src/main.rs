@@ -564,7 +564,7 @@ fn replay(
     if let Some(t) = thresholds {
         let cal = calibration_file(t)?;
         for m in &mut cfg.monitor {
-            cal.apply(&m.label(), m);
+            cal.apply(&m.label(), m, robot.model.dof(), &t.display().to_string())?;
         }
     }
     let mut mons = collisense_model::monitors::monitors_from_file(

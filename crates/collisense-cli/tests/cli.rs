@@ -429,6 +429,27 @@ fn calibrate_fits_the_link_friction_and_replay_applies_it() {
         "{wrist_max} vs {}",
         corrected[6]
     );
+    // A calibration file for another robot (two joints) is an error naming that file and
+    // its table, not the monitors file.
+    let wrong = dir.path().join("two_joints.toml");
+    std::fs::write(&wrong, "[thresholds]\nmomentum = [1.0, 1.0]\n").expect("write");
+    let o = bin()
+        .args(["replay"])
+        .arg(&rec)
+        .args(["--monitors"])
+        .arg(&monitors)
+        .arg("--thresholds")
+        .arg(&wrong)
+        .output()
+        .expect("run");
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        e.contains("two_joints.toml")
+            && e.contains("[thresholds]")
+            && e.contains("has 2 entries, the robot has 7 joints"),
+        "{e}"
+    );
     // --friction without --monitors is a usage error naming the flag.
     let o = bin()
         .args(["calibrate"])

@@ -211,17 +211,41 @@ impl CalibrationFile {
     }
 
     /// Sets `m`'s thresholds and friction correction to the file's entries for `name`, where
-    /// it has them; returns whether it had thresholds for it.
-    pub fn apply(&self, name: &str, m: &mut MonitorConfig) -> bool {
+    /// it has them, for a robot of `dof` joints; returns whether it had thresholds for it.
+    /// An entry of the wrong length is an error naming `file` (this file) and its table.
+    pub fn apply(
+        &self,
+        name: &str,
+        m: &mut MonitorConfig,
+        dof: usize,
+        file: &str,
+    ) -> Result<bool, LoadError> {
+        let per_joint = |table: String, key: &str, p: &PerJoint| match p {
+            PerJoint::List(v) if v.len() != dof => Err(LoadError::new(
+                file,
+                None,
+                table,
+                format!(
+                    "`{key}` has {} entries, the robot has {dof} joints",
+                    v.len()
+                ),
+            )),
+            _ => Ok(()),
+        };
+        let table = |t: &str| format!("[{t}.{}]", toml_key(name));
         if let Some(f) = self.friction_correction.get(name) {
+            per_joint(table("friction_correction"), "coulomb", &f.coulomb)?;
+            per_joint(table("friction_correction"), "viscous", &f.viscous)?;
             m.friction_correction = Some(f.clone());
         }
         match self.thresholds.get(name) {
             Some(v) => {
-                m.thresholds = Some(ThresholdSpec::Values(PerJoint::List(v.clone())));
-                true
+                let v = PerJoint::List(v.clone());
+                per_joint("[thresholds]".into(), &toml_key(name), &v)?;
+                m.thresholds = Some(ThresholdSpec::Values(v));
+                Ok(true)
             }
-            None => false,
+            None => Ok(false),
         }
     }
 
@@ -234,17 +258,7 @@ impl CalibrationFile {
                 .collect::<Vec<_>>()
                 .join(", ")
         };
-        // A bare TOML key where the name allows it, else a TOML basic string.
-        let key = |k: &str| {
-            if !k.is_empty()
-                && k.chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-            {
-                k.to_owned()
-            } else {
-                toml::Value::String(k.to_owned()).to_string()
-            }
-        };
+        let key = toml_key;
         let mut text = format!("# {header}\n[thresholds]\n");
         for (k, v) in &self.thresholds {
             text += &format!("{} = [{}]\n", key(k), list(v));
@@ -264,6 +278,18 @@ impl CalibrationFile {
             );
         }
         text
+    }
+}
+
+/// `k` as a TOML key: bare where the name allows it, else a TOML basic string.
+fn toml_key(k: &str) -> String {
+    if !k.is_empty()
+        && k.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        k.to_owned()
+    } else {
+        toml::Value::String(k.to_owned()).to_string()
     }
 }
 

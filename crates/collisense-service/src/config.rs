@@ -154,8 +154,9 @@ impl ServeConfig {
         collisense_log::RobotSource::from_files(&self.robot, profile.as_deref())
     }
 
-    /// The monitor configuration with the calibrated thresholds applied (if a file is given).
-    pub fn monitor_config(&self, file: &str) -> Result<MonitorConfig, LoadError> {
+    /// The monitor configuration with the calibrated thresholds applied (if a file is given)
+    /// for a robot of `dof` joints.
+    pub fn monitor_config(&self, file: &str, dof: usize) -> Result<MonitorConfig, LoadError> {
         let mut m = self.monitor.clone();
         if let Some(path) = &self.thresholds_file {
             let tf = path.display().to_string();
@@ -164,7 +165,7 @@ impl ServeConfig {
             let t = CalibrationFile::from_str_named(&text, &tf)?;
             let name = self.monitor_name();
             // The thresholds, and the fitted friction correction if the file has one.
-            if !t.apply(&name, &mut m) {
+            if !t.apply(&name, &mut m, dof, &tf)? {
                 return Err(err(
                     &tf,
                     "thresholds",

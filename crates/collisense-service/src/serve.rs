@@ -218,7 +218,7 @@ pub fn run(
     log: &mut dyn FnMut(&str),
 ) -> Result<Summary, ServeError> {
     let robot = cfg.load_robot()?;
-    let mcfg = cfg.monitor_config(file)?;
+    let mcfg = cfg.monitor_config(file, robot.model.dof())?;
     let joint_names = robot.joint_names.clone();
     let monitor_name = cfg.monitor_name();
     let mut processor = Processor::new(robot, &mcfg, file, cfg.max_gap_ms)?;

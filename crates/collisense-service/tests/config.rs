@@ -4,6 +4,8 @@
 use collisense_model::monitors::{PerJoint, ThresholdSpec};
 use collisense_service::config::ServeConfig;
 
+const SEVEN: &str = "[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]";
+
 const SERVE: &str = "robot = \"robots/lwr4.urdf\"\nthresholds_file = \"cal.toml\"\n\
                      [monitor]\nname = \"momentum\"\nmethod = \"momentum_observer\"\ntorque = \"joint\"\n";
 
@@ -18,7 +20,7 @@ fn thresholds_file_brings_thresholds_and_friction_correction() {
     )
     .expect("write");
     let c = ServeConfig::from_str_named(SERVE, "serve.toml", base).expect("config");
-    let m = c.monitor_config("serve.toml").expect("monitor");
+    let m = c.monitor_config("serve.toml", 7).expect("monitor");
     assert_eq!(
         m.thresholds,
         Some(ThresholdSpec::Values(PerJoint::List(vec![
@@ -32,24 +34,49 @@ fn thresholds_file_brings_thresholds_and_friction_correction() {
     );
     assert_eq!(f.viscous, PerJoint::Scalar(0.1));
     // A file without a friction table leaves the monitor's own (none here).
-    std::fs::write(base.join("cal.toml"), "[thresholds]\nmomentum = [1.0]\n").expect("write");
-    let m = c.monitor_config("serve.toml").expect("monitor");
+    std::fs::write(
+        base.join("cal.toml"),
+        format!("[thresholds]\nmomentum = {SEVEN}\n"),
+    )
+    .expect("write");
+    let m = c.monitor_config("serve.toml", 7).expect("monitor");
     assert!(m.friction_correction.is_none());
     // A typo in the file's tables is an error naming the file and the table.
     std::fs::write(
         base.join("cal.toml"),
-        "[thresholds]\nmomentum = [1.0]\n[friction]\n",
+        format!("[thresholds]\nmomentum = {SEVEN}\n[friction]\n"),
     )
     .expect("write");
     let e = c
-        .monitor_config("serve.toml")
+        .monitor_config("serve.toml", 7)
         .expect_err("unknown table")
         .to_string();
     assert!(e.contains("cal.toml") && e.contains("friction"), "{e}");
+    // An entry for another robot's joint count is an error naming the calibration file and
+    // the table, not the service's configuration.
+    for (text, table) in [
+        ("[thresholds]\nmomentum = [1.0, 2.0]\n", "[thresholds]"),
+        (
+            "[thresholds]\nmomentum = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n\
+             [friction_correction.momentum]\ncoulomb = 0.5\nviscous = [0.1, 0.1]\n",
+            "[friction_correction.momentum]",
+        ),
+    ] {
+        std::fs::write(base.join("cal.toml"), text).expect("write");
+        let e = c
+            .monitor_config("serve.toml", 7)
+            .expect_err("wrong joint count");
+        assert!(
+            e.file.ends_with("cal.toml")
+                && e.element == table
+                && e.message.contains("has 2 entries, the robot has 7 joints"),
+            "{e:?}"
+        );
+    }
     // No entry for the monitor: the error lists what the file has.
     std::fs::write(base.join("cal.toml"), "[thresholds]\nother = [1.0]\n").expect("write");
     let e = c
-        .monitor_config("serve.toml")
+        .monitor_config("serve.toml", 7)
         .expect_err("no entry")
         .to_string();
     assert!(
