@@ -116,7 +116,12 @@ fn calibration_file_round_trip_and_apply() {
     .unwrap_or_else(|e| panic!("{e}"))
     .monitor
     .remove(0);
-    assert!(back.apply("momentum", &mut m));
+    let dof = r.model.dof();
+    assert_eq!(dof, 2);
+    assert!(
+        back.apply("momentum", &mut m, dof, "cal.toml")
+            .unwrap_or_else(|e| panic!("{e}"))
+    );
     assert_eq!(
         m.thresholds,
         Some(ThresholdSpec::Values(PerJoint::List(vec![1.5, 2.25])))
@@ -132,8 +137,37 @@ fn calibration_file_round_trip_and_apply() {
         (0.25, 4.000000000000001e-7)
     );
     assert!(
-        !back.apply("other", &mut m),
+        !back
+            .apply("other", &mut m, dof, "cal.toml")
+            .unwrap_or_else(|e| panic!("{e}")),
         "no thresholds for another name"
+    );
+    // For a robot of another joint count: an error naming the file and the table, with a
+    // name that needs quoting written as in the file.
+    let e = back
+        .apply("momentum", &mut m, 3, "cal.toml")
+        .expect_err("two entries for three joints");
+    assert_eq!(
+        (e.file.as_str(), e.element.as_str()),
+        ("cal.toml", "[friction_correction.momentum]"),
+        "{e}"
+    );
+    assert!(
+        e.message
+            .contains("`coulomb` has 2 entries, the robot has 3 joints"),
+        "{e}"
+    );
+    let odd = "my monitor.v2 \"x\"\u{1b}\u{301}";
+    let e = back
+        .apply(odd, &mut m, 3, "cal.toml")
+        .expect_err("two entries for three joints");
+    assert_eq!(e.element, "[thresholds]");
+    assert!(
+        e.message.contains(&format!(
+            "`{}` has 2 entries",
+            toml::Value::String(odd.into())
+        )),
+        "{e}"
     );
     let e = CalibrationFile::from_str_named(
         "[thresholds]\nmomentum = [1.0]\n[frictions]\n",
