@@ -35,7 +35,7 @@ pub fn chain<const N: usize>(n: usize) -> Model<N> {
 
 /// The states of `robot` from `$COLLISENSE_BENCH_STATES/<robot>.states.bin` when the
 /// comparison script wrote them (the very states Pinocchio is timed on), else [`states`].
-/// File: little-endian int64 K, int64 n, then K records of f64 q[n], qd[n], qdd[n].
+/// File: little-endian int64 K, int64 n, then K records of f64 `q[n]`, `qd[n]`, `qdd[n]`.
 pub fn robot_states<const N: usize>(
     robot: &str,
     n: usize,

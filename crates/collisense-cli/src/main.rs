@@ -4,6 +4,10 @@
 //! Long runs show a progress bar; `--quiet` and `--json` serve scripts; bad input exits with
 //! status 2 and a one-line error, a failure while running with status 1.
 
+// The argument types' doc comments are clap's `--help` text, printed as written: `[Hz]` and
+// `<prefix>` are meant literally there, not as rustdoc links or HTML.
+#![allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;

@@ -374,7 +374,7 @@ impl<const N: usize> Model<N> {
         j <= i && i < self.subtree_end[j]
     }
 
-    /// Total mass of all moving bodies [kg].
+    /// Total mass of all moving bodies \[kg\].
     pub fn total_mass(&self) -> f64 {
         self.inertia[..self.n].iter().map(|b| b.mass).sum()
     }

@@ -88,7 +88,7 @@ impl JointStateMsg {
         ]
     }
 
-    /// The sample time [s]: the exact one when recorded, else the stamp.
+    /// The sample time \[s\]: the exact one when recorded, else the stamp.
     pub fn time(&self) -> f64 {
         self.t.unwrap_or_else(|| self.timestamp.secs())
     }
@@ -124,13 +124,13 @@ pub struct JointStateMsg {
     /// The sample time in seconds as the monitors saw it (`timestamp` rounds to ns).
     #[serde(default)]
     pub t: Option<f64>,
-    /// Link position q [rad].
+    /// Link position q \[rad\].
     #[serde(with = "nonfinite::vec")]
     pub q: Vec<f64>,
     /// Link velocity qd [rad/s].
     #[serde(with = "nonfinite::vec")]
     pub qd: Vec<f64>,
-    /// Motor position theta (link side) [rad].
+    /// Motor position theta (link side) \[rad\].
     #[serde(with = "nonfinite::vec")]
     pub theta: Vec<f64>,
     /// Motor velocity [rad/s].
@@ -149,13 +149,13 @@ pub struct JointStateMsg {
 pub struct WrenchMsg {
     /// Link whose frame it is expressed at.
     pub link: String,
-    /// Force [N] (world-aligned).
+    /// Force \[N\] (world-aligned).
     #[serde(with = "nonfinite::arr3")]
     pub force: [f64; 3],
     /// Moment [N m].
     #[serde(with = "nonfinite::arr3")]
     pub moment: [f64; 3],
-    /// Per-axis force bound [N].
+    /// Per-axis force bound \[N\].
     #[serde(with = "nonfinite::arr3")]
     pub force_bound: [f64; 3],
     /// Per-axis moment bound [N m].
@@ -185,7 +185,7 @@ pub struct MonitorMsg {
     pub collision: bool,
     /// Joints that crossed the collision level.
     pub collision_joints: Vec<bool>,
-    /// Time of the first crossing [s].
+    /// Time of the first crossing \[s\].
     pub collision_time: Option<f64>,
     /// The isolated contact link (58).
     pub contact_link: Option<String>,
@@ -193,10 +193,10 @@ pub struct MonitorMsg {
     pub consistent: bool,
     /// Wrench at the contact link (61) or at the wrench link (66).
     pub wrench: Option<WrenchMsg>,
-    /// Push candidate A (world) [m].
+    /// Push candidate A (world) \[m\].
     #[serde(default, with = "nonfinite::opt_arr3")]
     pub push: Option<[f64; 3]>,
-    /// Pull candidate B (world) [m].
+    /// Pull candidate B (world) \[m\].
     #[serde(default, with = "nonfinite::opt_arr3")]
     pub pull: Option<[f64; 3]>,
 }
@@ -206,10 +206,10 @@ pub struct MonitorMsg {
 pub struct ContactMsg {
     /// Link in contact.
     pub link: String,
-    /// Point (world) [m].
+    /// Point (world) \[m\].
     #[serde(with = "nonfinite::arr3")]
     pub point: [f64; 3],
-    /// Force on the robot (world) [N].
+    /// Force on the robot (world) \[N\].
     #[serde(with = "nonfinite::arr3")]
     pub force: [f64; 3],
 }

@@ -88,7 +88,7 @@ pub fn encode_wrench_stamped(t: f64, frame: &str, force: [f64; 3], torque: [f64;
 /// A decoded sensor_msgs/JointState.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RosJointState {
-    /// Header stamp [s].
+    /// Header stamp \[s\].
     pub t: f64,
     /// Joint names.
     pub name: Vec<String>,

@@ -9,26 +9,26 @@ use collisense_core::spatial::{Transform, Vec3};
 pub enum Shape {
     /// Box with the given half extents.
     Box {
-        /// Half extents along x, y, z [m].
+        /// Half extents along x, y, z \[m\].
         half_extents: Vec3,
     },
     /// Cylinder along the local z axis, centred at the origin.
     Cylinder {
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f64,
-        /// Length [m].
+        /// Length \[m\].
         length: f64,
     },
     /// Capsule along the local z axis (cylinder of `length` plus two hemispheres).
     Capsule {
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f64,
-        /// Length of the cylindrical part [m].
+        /// Length of the cylindrical part \[m\].
         length: f64,
     },
     /// Sphere centred at the origin.
     Sphere {
-        /// Radius [m].
+        /// Radius \[m\].
         radius: f64,
     },
     /// A mesh file (not loaded here).

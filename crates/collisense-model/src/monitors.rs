@@ -79,7 +79,7 @@ pub enum Method {
     AbsoluteTorque,
     /// Torque change (Table I).
     TorqueChange,
-    /// Motor-side friction residual (ref. [67]).
+    /// Motor-side friction residual (ref. \[67\]).
     MotorFrictionObserver,
 }
 
@@ -112,7 +112,7 @@ pub struct MonitorConfig {
     pub isolation: bool,
     /// Link of the virtual wrist sensor (66) to identify the wrench at, if any.
     pub wrench_link: Option<String>,
-    /// Filter cut-off for differentiated signals [Hz] (direct estimation, torque change).
+    /// Filter cut-off for differentiated signals \[Hz\] (direct estimation, torque change).
     #[serde(default)]
     pub cutoff_hz: f64,
     /// A friction model `tau_F^` subtracted from the driving torque (Sec. V), if any.
@@ -134,7 +134,7 @@ pub struct FrictionCorrectionConfig {
     /// Smoothing velocity `v_s` of `tanh(v / v_s)` [rad/s].
     #[serde(default = "default_friction_smoothing")]
     pub smoothing: f64,
-    /// Low pass on the link velocity the model reads [Hz].
+    /// Low pass on the link velocity the model reads \[Hz\].
     #[serde(default = "default_friction_filter_hz")]
     pub velocity_filter_hz: f64,
 }
@@ -157,7 +157,7 @@ fn zero_per_joint() -> PerJoint {
 /// Default smoothing velocity of the friction correction [rad/s]: about twice the noise of a
 /// link velocity differentiated from `q^` (25) at 1 kHz and low-passed at 5 Hz.
 pub const DEFAULT_FRICTION_SMOOTHING: f64 = 0.02;
-/// Default low pass of the friction correction's velocity [Hz].
+/// Default low pass of the friction correction's velocity \[Hz\].
 pub const DEFAULT_FRICTION_FILTER_HZ: f64 = 5.0;
 fn default_friction_smoothing() -> f64 {
     DEFAULT_FRICTION_SMOOTHING

@@ -117,7 +117,7 @@ pub struct JointProfile {
 pub struct Sensors {
     /// Motor encoder increments per motor revolution (0: ideal).
     pub motor_encoder_increments: u32,
-    /// Cut-off of the first-order filter on theta [Hz] (0: none).
+    /// Cut-off of the first-order filter on theta \[Hz\] (0: none).
     pub position_filter_hz: f64,
     /// Uniform joint torque noise amplitude +- [N m].
     pub joint_torque_noise: f64,
@@ -125,15 +125,15 @@ pub struct Sensors {
     pub joint_torque_hysteresis: f64,
     /// Joint torque quantisation bits over +- the sensor range (0: ideal).
     pub joint_torque_bits: u32,
-    /// Cut-off of the first-order filter on tau_J [Hz] (0: none).
+    /// Cut-off of the first-order filter on tau_J \[Hz\] (0: none).
     pub joint_torque_filter_hz: f64,
-    /// Cut-off of the filter on the differentiated link velocity [Hz] (0: none).
+    /// Cut-off of the filter on the differentiated link velocity \[Hz\] (0: none).
     pub velocity_filter_hz: f64,
     /// Harmonic-drive ripple amplitude at twice motor speed [N m].
     pub harmonic_drive_ripple: f64,
-    /// Delay of theta [s].
+    /// Delay of theta \[s\].
     pub position_delay: f64,
-    /// Delay of tau_J [s].
+    /// Delay of tau_J \[s\].
     pub joint_torque_delay: f64,
     /// Uniform motor torque noise amplitude +- [N m].
     pub motor_torque_noise: f64,

@@ -54,13 +54,13 @@ pub struct ServeConfig {
     /// Record inputs and outputs to this MCAP file.
     #[serde(default)]
     pub record: Option<PathBuf>,
-    /// Input silent longer than this: the next sample re-initialises the observer [ms].
+    /// Input silent longer than this: the next sample re-initialises the observer \[ms\].
     #[serde(default = "default_max_gap_ms")]
     pub max_gap_ms: f64,
     /// How to wait for input.
     #[serde(default)]
     pub wait: Wait,
-    /// Poll period when waiting on the event [us].
+    /// Poll period when waiting on the event \[us\].
     #[serde(default = "default_poll_us")]
     pub poll_us: u64,
     /// The monitor.

@@ -10,10 +10,10 @@ use collisense_model::Robot;
 use crate::ipc::{self, IpcError, JointStatePublisher, MonitorSubscriber, Names};
 use crate::messages::{JointStateMsg, MAX_DOF, fields};
 
-/// Latency figures of one run [us], and the loss.
+/// Latency figures of one run \[us\], and the loss.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Stats {
-    /// Rate asked for [Hz].
+    /// Rate asked for \[Hz\].
     pub rate_hz: f64,
     /// Samples published.
     pub published: u64,
@@ -25,15 +25,15 @@ pub struct Stats {
     pub flagged: u64,
     /// Publishes more than one period behind schedule (the client could not keep the rate).
     pub late: u64,
-    /// Median round trip [us].
+    /// Median round trip \[us\].
     pub p50_us: f64,
-    /// 99th percentile [us].
+    /// 99th percentile \[us\].
     pub p99_us: f64,
-    /// 99.9th percentile [us].
+    /// 99.9th percentile \[us\].
     pub p999_us: f64,
-    /// Maximum [us].
+    /// Maximum \[us\].
     pub max_us: f64,
-    /// Mean [us].
+    /// Mean \[us\].
     pub mean_us: f64,
 }
 
@@ -94,7 +94,7 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 }
 
 /// Publishes `trajectory` (cycled) on the names at `rate_hz` for `seconds` and times every
-/// answer. Returns the figures and every round trip [us] (NaN for lost samples).
+/// answer. Returns the figures and every round trip \[us\] (NaN for lost samples).
 pub fn measure(
     names: &Names,
     trajectory: &[JointStateMsg],

@@ -43,19 +43,19 @@ pub mod fields {
 pub struct JointStateMsg {
     /// Cycle counter of the sender.
     pub seq: u64,
-    /// Monotonic time of the sample [ns].
+    /// Monotonic time of the sample \[ns\].
     pub stamp_ns: u64,
     /// Number of joints filled (must equal the model's).
     pub dof: u32,
     /// Which arrays are filled ([`fields`] bits).
     pub fields: u32,
-    /// Link position q [rad].
+    /// Link position q \[rad\].
     pub q: [f64; MAX_DOF],
     /// Link velocity qd [rad/s].
     pub qd: [f64; MAX_DOF],
     /// Link acceleration qdd [rad/s^2].
     pub qdd: [f64; MAX_DOF],
-    /// Motor position theta, link side [rad].
+    /// Motor position theta, link side \[rad\].
     pub theta: [f64; MAX_DOF],
     /// Motor velocity [rad/s].
     pub theta_dot: [f64; MAX_DOF],
@@ -141,9 +141,9 @@ pub struct MonitorMsg {
     pub seq: u64,
     /// `stamp_ns` of the answered joint state.
     pub stamp_ns: u64,
-    /// Monotonic time the answer was sent [ns].
+    /// Monotonic time the answer was sent \[ns\].
     pub sent_ns: u64,
-    /// Time of the first threshold crossing of the latched collision [ns], 0 if none.
+    /// Time of the first threshold crossing of the latched collision \[ns\], 0 if none.
     pub collision_stamp_ns: u64,
     /// Cycles missed right before this sample.
     pub gap: u64,
@@ -184,11 +184,11 @@ pub struct MonitorMsg {
     pub _reserved1: u32,
     /// The monitoring signal mu (N m, or W for energy observers); NaN on a refused sample.
     pub residual: [f64; MAX_DOF],
-    /// Estimated contact force (world) [N].
+    /// Estimated contact force (world) \[N\].
     pub force: [f64; 3],
     /// Estimated moment at the link frame (world-aligned) [N m].
     pub moment: [f64; 3],
-    /// Contact point candidate (where the force pushes the link surface, world) [m].
+    /// Contact point candidate (where the force pushes the link surface, world) \[m\].
     pub point: [f64; 3],
     /// Name of the isolated link (URDF), NUL-terminated.
     pub contact_link: [u8; LINK_NAME_LEN],

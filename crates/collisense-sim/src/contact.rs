@@ -83,7 +83,7 @@ pub enum Motion {
     /// A free rigid mass (translation only), optionally held by a spring to an anchor point
     /// (a head on a compliant neck, a hand on an arm).
     Free {
-        /// Mass [kg].
+        /// Mass \[kg\].
         mass: f64,
         /// Spring anchor, stiffness [N/m] and damping [N s/m] (`None`: unconstrained).
         anchor: Option<(Vec3, f64, f64)>,
@@ -93,7 +93,7 @@ pub enum Motion {
     /// A point mass hanging from a point of a robot body on a rope (a spring-damper): the
     /// payload of Fig. 17, swinging.
     Hanging {
-        /// Mass [kg].
+        /// Mass \[kg\].
         mass: f64,
         /// Body it hangs from.
         body: usize,
@@ -217,9 +217,9 @@ pub struct ContactInfo {
     pub point: Vec3,
     /// The same point in the body frame.
     pub point_local: Vec3,
-    /// Force on the robot (world) [N].
+    /// Force on the robot (world) \[N\].
     pub force: Vec3,
-    /// Penetration depth [m] (0 for attachments).
+    /// Penetration depth \[m\] (0 for attachments).
     pub depth: f64,
 }
 
@@ -239,7 +239,7 @@ pub struct ContactWorld {
 }
 
 /// The gap every link shape and obstacle must keep beyond the motion bound for
-/// [`ContactWorld::free_time`] to vouch for contact-free motion [m].
+/// [`ContactWorld::free_time`] to vouch for contact-free motion \[m\].
 pub const FREE_MARGIN: f64 = 5e-3;
 
 fn shape_of(s: &Shape) -> Option<(SharedShape, f64, Transform)> {

@@ -11,7 +11,7 @@ pub struct PointForce {
     pub body: usize,
     /// Application point in the body frame.
     pub point: Vec3,
-    /// Force in the world frame [N].
+    /// Force in the world frame \[N\].
     pub force: Vec3,
 }
 

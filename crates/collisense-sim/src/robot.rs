@@ -169,7 +169,7 @@ pub struct Simulator<const N: usize> {
     /// Current state. Written directly, the next step still carries the last step's friction
     /// torques (corrected to first order); [`Simulator::set_state`] forgets them.
     pub state: SimState<N>,
-    /// Current time [s].
+    /// Current time \[s\].
     pub t: f64,
     flexible: bool,
     ws: Workspace<N>,
@@ -185,12 +185,12 @@ pub struct Simulator<const N: usize> {
     carried: (JointVector<N>, JointVector<N>),
 }
 
-/// How far [rad] `q` may move before the inertia of the friction impulse is recomputed: it
+/// How far \[rad\] `q` may move before the inertia of the friction impulse is recomputed: it
 /// couples an impulse of `h (F_c + F_s)` per joint, so its relative error stays about
 /// `|dM/dq| 1e-3` of that.
 pub const FRICTION_INERTIA_TOLERANCE: f64 = 1e-3;
 
-/// How far [rad] `q` may move before the joint spring modes of the stuck-joint rule are
+/// How far \[rad\] `q` may move before the joint spring modes of the stuck-joint rule are
 /// recomputed (they change by a few % over it; the rule only compares them with `2 / h`).
 pub const JOINT_MODE_TOLERANCE: f64 = 0.05;
 

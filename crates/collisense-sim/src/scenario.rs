@@ -61,7 +61,7 @@ pub struct ControllerSpec {
     #[serde(default = "one")]
     pub torque_feedback: f64,
     /// Flexible joints, `pd_gravity`, `joint_impedance` and `cartesian_impedance`: joint
-    /// torque rate damping `D_s` [s].
+    /// torque rate damping `D_s` \[s\].
     #[serde(default)]
     pub torque_damping: f64,
 }
@@ -99,7 +99,7 @@ pub struct TrajectorySpec {
     pub phase: Option<Vec<f64>>,
     /// Waypoints `[t, q_1, ..., q_n]`; cartesian: segments `[t_start, t_end, dx, dy, dz]`.
     pub points: Option<Vec<Vec<f64>>>,
-    /// Waypoints: blend time [s] of the velocity steps between straight segments, at most the
+    /// Waypoints: blend time \[s\] of the velocity steps between straight segments, at most the
     /// shortest segment; 0 (default) joins the points by rest-to-rest quintics.
     #[serde(default)]
     pub blend: f64,
@@ -142,7 +142,7 @@ pub struct EffectsSpec {
 /// The link-side Coulomb friction of the `link_friction` effect [N m] (Sec. VII-B 6).
 pub const LINK_COULOMB_FRICTION: f64 = 0.5;
 
-/// The highest sensor and control rate a scenario may ask for [Hz] (8x the fastest joint
+/// The highest sensor and control rate a scenario may ask for \[Hz\] (8x the fastest joint
 /// torque loops in use; the sensor delays are held as lines of samples at this rate).
 pub const MAX_SAMPLE_RATE: f64 = 64_000.0;
 
@@ -157,15 +157,15 @@ fn in_window(window: Option<(f64, f64)>, t: f64) -> bool {
 pub struct ObstacleSpec {
     /// `head`, `hand`, `wall` or `payload`.
     pub kind: String,
-    /// Position (world) [m].
+    /// Position (world) \[m\].
     #[serde(default)]
     pub position: [f64; 3],
     /// Initial velocity (world) [m/s].
     #[serde(default)]
     pub velocity: [f64; 3],
-    /// Wall: half extents [m].
+    /// Wall: half extents \[m\].
     pub half_extents: Option<[f64; 3]>,
-    /// Mass override [kg].
+    /// Mass override \[kg\].
     pub mass: Option<f64>,
     /// Contact stiffness override [N/m].
     pub stiffness: Option<f64>,
@@ -187,18 +187,18 @@ pub struct ObstacleSpec {
 pub struct LoadSpec {
     /// Link name (for a force).
     pub link: Option<String>,
-    /// Point in the link frame [m].
+    /// Point in the link frame \[m\].
     #[serde(default)]
     pub point: [f64; 3],
-    /// Force (world) [N].
+    /// Force (world) \[N\].
     pub force: Option<[f64; 3]>,
     /// External joint torques [N m] (instead of a force).
     pub torque: Option<Vec<f64>>,
-    /// Start time [s].
+    /// Start time \[s\].
     pub start: f64,
-    /// End time [s].
+    /// End time \[s\].
     pub end: f64,
-    /// Linear ramp-up time [s] (0: a step).
+    /// Linear ramp-up time \[s\] (0: a step).
     #[serde(default)]
     pub ramp: f64,
 }
@@ -209,12 +209,12 @@ pub struct LoadSpec {
 pub struct ToolSpec {
     /// Link it is mounted on.
     pub link: String,
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
-    /// Centre of mass in the link frame [m].
+    /// Centre of mass in the link frame \[m\].
     #[serde(default)]
     pub com: [f64; 3],
-    /// Radius of gyration [m] (a solid sphere of this radius).
+    /// Radius of gyration \[m\] (a solid sphere of this radius).
     #[serde(default = "default_tool_radius")]
     pub radius: f64,
 }
@@ -231,10 +231,10 @@ pub struct ReactionSpec {
     pub kind: String,
     /// The monitor (by name) whose detection triggers it.
     pub monitor: String,
-    /// Retract: distance [m].
+    /// Retract: distance \[m\].
     #[serde(default = "default_retract")]
     pub distance: f64,
-    /// Retract: duration [s].
+    /// Retract: duration \[s\].
     #[serde(default = "default_retract_t")]
     pub duration: f64,
 }
@@ -265,13 +265,13 @@ pub struct Scenario {
     /// Ignore the profile's friction.
     #[serde(default)]
     pub frictionless: bool,
-    /// Duration [s].
+    /// Duration \[s\].
     pub duration: f64,
-    /// Simulation step [s] (default: chosen from the joint and contact stiffness). Rounded to
+    /// Simulation step \[s\] (default: chosen from the joint and contact stiffness). Rounded to
     /// a whole number of steps per sample; refused if it does not resolve the stiffest joint
     /// spring mode (`omega_J h <= 2`).
     pub dt: Option<f64>,
-    /// Sensor and control rate [Hz].
+    /// Sensor and control rate \[Hz\].
     #[serde(default = "default_rate")]
     pub sample_rate: f64,
     /// Seed of the sensor noise.
@@ -513,11 +513,11 @@ pub struct Runner<const N: usize> {
     pub sim: Simulator<N>,
     /// Monitors.
     pub monitors: Vec<Monitor<N>>,
-    /// Sample period [s].
+    /// Sample period \[s\].
     pub sample_period: f64,
     /// Simulation sub-steps per sample.
     pub substeps: usize,
-    /// Duration [s].
+    /// Duration \[s\].
     pub duration: f64,
     controller: Box<dyn Controller<N>>,
     trajectory: Box<dyn Trajectory<N>>,

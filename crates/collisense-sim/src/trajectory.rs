@@ -25,9 +25,9 @@ pub struct Quintic<const N: usize> {
     pub q0: JointVector<N>,
     /// Goal.
     pub q1: JointVector<N>,
-    /// Start time [s].
+    /// Start time \[s\].
     pub t0: f64,
-    /// Duration [s] (> 0).
+    /// Duration \[s\] (> 0).
     pub duration: f64,
 }
 
@@ -58,11 +58,11 @@ impl<const N: usize> Quintic<N> {
 pub struct Sinusoid<const N: usize> {
     /// Centre.
     pub q0: JointVector<N>,
-    /// Amplitude [rad].
+    /// Amplitude \[rad\].
     pub amplitude: JointVector<N>,
     /// Angular frequency [rad/s].
     pub omega: JointVector<N>,
-    /// Phase [rad].
+    /// Phase \[rad\].
     pub phase: JointVector<N>,
 }
 
@@ -94,7 +94,7 @@ impl<const N: usize> Trajectory<N> for Sinusoid<N> {
 pub struct Waypoints<const N: usize> {
     /// Strictly increasing times with their positions.
     pub points: Vec<(f64, JointVector<N>)>,
-    /// Blend time of the velocity steps [s]; 0 for rest-to-rest segments.
+    /// Blend time of the velocity steps \[s\]; 0 for rest-to-rest segments.
     pub blend: f64,
 }
 

@@ -2,7 +2,7 @@ use crate::model::{JointVector, Model};
 use crate::spatial::{Motion, Vec3};
 use crate::workspace::Workspace;
 
-/// Modified Newton-Euler of De Luca and Ferrajoli (the survey's ref. [59]):
+/// Modified Newton-Euler of De Luca and Ferrajoli (the survey's ref. \[59\]):
 /// `MNE_g0(q, qd, qd_aux, qdd) = M(q) qdd + C(q, qd) qd_aux + g(q)`, where `C` is the
 /// Christoffel-consistent factorization (`Mdot = C + C^T`, `C(q, x) y = C(q, y) x`).
 ///

@@ -6,9 +6,9 @@ use super::WrenchEstimate;
 /// Mass and centre of mass of a payload at the TCP.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PayloadEstimate {
-    /// Mass [kg].
+    /// Mass \[kg\].
     pub mass: f64,
-    /// Centre of mass in the TCP frame [m] (its components along gravity become observable
+    /// Centre of mass in the TCP frame \[m\] (its components along gravity become observable
     /// only once the TCP has taken several orientations; see `com_rank`).
     pub com: Vec3,
     /// Number of observable COM directions (0..3).

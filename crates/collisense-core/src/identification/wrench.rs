@@ -35,7 +35,7 @@ impl Default for DampingConfig {
 /// A wrench identified from the residual, world-aligned, at `point` (world coordinates).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WrenchEstimate {
-    /// Force [N].
+    /// Force \[N\].
     pub force: Vec3,
     /// Moment about `point` [N m].
     pub moment: Vec3,
@@ -47,7 +47,7 @@ pub struct WrenchEstimate {
     pub condition: f64,
     /// Damping factor `lambda` that was applied (0 when well conditioned).
     pub damping: f64,
-    /// Per-axis bound on the force error given the residual error bound [N].
+    /// Per-axis bound on the force error given the residual error bound \[N\].
     pub force_bound: Vec3,
     /// Per-axis bound on the moment error [N m].
     pub moment_bound: Vec3,

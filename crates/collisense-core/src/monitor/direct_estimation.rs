@@ -14,7 +14,7 @@ pub enum Acceleration {
     Measured,
     /// Numerical differentiation of `qd`, low-pass filtered at `cutoff_hz` (0: unfiltered).
     Differentiated {
-        /// First-order filter cut-off [Hz].
+        /// First-order filter cut-off \[Hz\].
         cutoff_hz: f64,
     },
 }

@@ -86,7 +86,7 @@ impl<const N: usize> FrictionVelocity<N> {
 impl<const N: usize> FrictionCorrection<N> {
     /// For `n` joints with Coulomb levels `F_c` [N m] and viscous coefficients `F_v`
     /// [N m s/rad] (finite and >= 0: friction dissipates, `tau_F qd >= 0` in (1)), the
-    /// smoothing velocity `v_s` [rad/s] (> 0) and the velocity low pass [Hz] (> 0).
+    /// smoothing velocity `v_s` [rad/s] (> 0) and the velocity low pass \[Hz\] (> 0).
     pub fn new(
         n: usize,
         coulomb: JointVector<N>,

@@ -45,7 +45,7 @@ use crate::model::{JointVector, Model};
 /// needs (its docs say which); the others may stay zero.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointState<const N: usize> {
-    /// Sample time [s] (monotonic).
+    /// Sample time \[s\] (monotonic).
     pub t: f64,
     /// Link position `q` (measured, or `q^ = theta - K_J^-1 tau_J` (25)).
     pub q: JointVector<N>,

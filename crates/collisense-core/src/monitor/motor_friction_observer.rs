@@ -5,7 +5,7 @@ use super::residual::{FirstOrderResidual, Integration};
 use super::{Fields, JointState, check_gain, time_step, validate};
 
 /// Motor-side residual that estimates the motor friction `tau_F,theta` without a model of it
-/// (the survey's ref. [67], applied to the motor dynamics (17)):
+/// (the survey's ref. \[67\], applied to the motor dynamics (17)):
 /// `p_theta = B theta_dot`, `r = K_O [p_theta - int (tau_m - tau_J + r) ds - p_theta(0)]`, so
 /// `rdot = K_O (-tau_F,theta - r)`. [`MotorFrictionObserver::step`] returns the friction
 /// estimate `tau_F,theta^ = -r`. Reads `theta_dot`, `tau_m`, `tau_j`.

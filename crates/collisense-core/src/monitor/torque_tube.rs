@@ -7,7 +7,7 @@ use super::{Fields, JointState, TorqueSource, validate};
 /// band of torques seen there over the recorded runs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TubeSample<const N: usize> {
-    /// Time since the start of the run [s].
+    /// Time since the start of the run \[s\].
     pub t: f64,
     /// Lowest torque recorded at `t`.
     pub lower: JointVector<N>,

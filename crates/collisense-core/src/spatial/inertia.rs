@@ -7,7 +7,7 @@ use super::{CoordinateRotation, Force, Mat3, Mat6, Motion, Transform, Vec3, skew
 /// (`ibar = I_c - m S(c)^2`). In this form a sum of inertias is the sum of the fields.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Inertia {
-    /// Mass `m` [kg].
+    /// Mass `m` \[kg\].
     pub mass: f64,
     /// First moment of mass `h = m c` [kg m].
     pub h: Vec3,
