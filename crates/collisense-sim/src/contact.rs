@@ -326,8 +326,8 @@ impl ContactWorld {
     /// with a prismatic joint on the way; an obstacle moves at its speed. Zero while a shape is
     /// within the margin of an obstacle, a payload hangs on a rope (its force acts at every
     /// instant) or the speeds are not finite; infinite with no obstacle. Closing the margin alone
-    /// within one 1 ms sample would take 1e4 m/s^2, so a caller that re-evaluates at least
-    /// once per sample misses no contact.
+    /// within 1 ms would take 1e4 m/s^2, so a caller that re-evaluates at least once per
+    /// millisecond (the scenario runner does, at any sample rate) misses no contact.
     pub fn free_time(&self) -> f64 {
         self.free_time
     }

@@ -139,6 +139,10 @@ pub struct EffectsSpec {
     pub each: std::collections::BTreeMap<String, toml::Value>,
 }
 
+/// The longest the simulator goes without a contact query, however far the obstacles are
+/// \[s\]: see [`crate::contact::ContactWorld::free_time`].
+pub const MAX_CONTACT_FREE_TIME: f64 = 1e-3;
+
 /// The link-side Coulomb friction of the `link_friction` effect [N m] (Sec. VII-B 6).
 pub const LINK_COULOMB_FRICTION: f64 = 0.5;
 
@@ -463,8 +467,14 @@ impl<const N: usize> ExternalTorque<N> for Environment<N> {
             JointVector::zeros()
         } else {
             let tau = self.world.evaluate(model, ws, x);
-            // Re-queried at least once per sample: the bound holds for that long.
-            let free = self.world.free_time().min(self.sample_period);
+            // Re-queried at least once per sample and per millisecond: the bound holds while
+            // the speeds at most double, which says nothing from rest. Closing the margin
+            // from rest takes 1e4 m/s^2 within 1 ms, but only 4 m/s^2 within a 50 ms sample.
+            let free = self
+                .world
+                .free_time()
+                .min(self.sample_period)
+                .min(MAX_CONTACT_FREE_TIME);
             self.quiet_until = if free > 0.0 {
                 stage_t + free * (1.0 - 1e-9)
             } else {

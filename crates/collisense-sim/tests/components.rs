@@ -1440,6 +1440,63 @@ fn ground_truth_tau_ext_is_the_sum_over_contacts_at_every_sample() {
     assert!(worst < 1e-12, "{worst}");
 }
 
+/// Contacts are found at any sample rate. The arm stands upright on a soft PD (omega = 2
+/// rad/s), pushed by 150 N at the flange from rest towards a wall it meets after about 35 ms.
+/// The contact query's quiet window used to be capped only by the sample period: from rest
+/// the bound on the closing speed says nothing, so at 20 Hz the arm ran through the wall
+/// unqueried until the first sample at 50 ms, and rebounded differently (12 mm off the
+/// 1 kHz path at 0.15 s). The window is now capped at 1 ms, and the 20 Hz run follows the
+/// 1 kHz one: within 0.83 mm at every 20 Hz sample (the control held over 50 ms accounts for
+/// that), asserted within 2 mm.
+#[test]
+fn contacts_are_found_at_any_sample_rate() {
+    let flange_x = |rate: f64| {
+        let mut r = runner(&format!(
+            "duration = 0.3\nsample_rate = {rate}\nrigid = true\nfrictionless = true\n\
+             q0 = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\n\
+             [controller]\nkind = \"pd_gravity\"\nomega = 2.0\n\
+             [[obstacles]]\nkind = \"wall\"\nposition = [0.085, 0.0, 1.0]\nhalf_extents = [0.02, 0.5, 0.5]\n\
+             [[loads]]\nlink = \"lwr_flange\"\nforce = [150.0, 0.0, 0.0]\nstart = 0.0\nend = 1.0\n"
+        ));
+        let flange = r.sim.model.clone();
+        let body = lwr4()
+            .link("lwr_flange")
+            .and_then(|f| f.body)
+            .expect("flange");
+        let samples = r.collect();
+        assert!(
+            samples.iter().any(|s| !s.truth.contacts.is_empty()),
+            "{rate} Hz: the arm never touches the wall"
+        );
+        samples
+            .iter()
+            .map(|s| {
+                let x = point_at(&flange, &s.truth.state.q, body, &Vec3::zeros())[0];
+                (s.measured.t, x)
+            })
+            .collect::<Vec<_>>()
+    };
+    let fast = flange_x(1000.0);
+    let slow = flange_x(20.0);
+    let mut worst = 0.0f64;
+    for (t, x) in &slow {
+        let (_, x_fast) = fast
+            .iter()
+            .find(|(tf, _)| (tf - t).abs() < 1e-9)
+            .expect("a 1 kHz sample at every 20 Hz sample");
+        println!(
+            "t = {t:.2} s: flange x {:.2} mm at 20 Hz, {:.2} mm at 1 kHz",
+            x * 1e3,
+            x_fast * 1e3
+        );
+        worst = worst.max((x - x_fast).abs());
+    }
+    assert!(
+        worst < 2e-3,
+        "the 20 Hz run is {worst} m off the 1 kHz path"
+    );
+}
+
 // --- Scenario loading errors -------------------------------------------------------------
 
 /// Scenario errors name what is wrong: the offending key or table (`element`) and the bad
