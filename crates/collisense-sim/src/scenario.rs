@@ -366,6 +366,15 @@ impl Scenario {
     }
 }
 
+/// Refuses a nan or an infinity among `values` (TOML has both), naming `element`.
+fn finite(file: &str, element: &str, values: &[f64]) -> Result<(), LoadError> {
+    if values.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(err(file, element, "must be finite (not nan or inf)".into()))
+    }
+}
+
 fn err(file: &str, element: &str, message: String) -> LoadError {
     LoadError {
         file: file.to_owned(),
@@ -973,6 +982,14 @@ impl<const N: usize> Runner<N> {
         };
         // Trajectory.
         let t = &scenario.trajectory;
+        finite(file, "[trajectory] t0", &[t.t0])?;
+        finite(file, "[trajectory] duration", t.duration.as_slice())?;
+        if let Some(w) = &scenario.effects.window {
+            finite(file, "[effects] window", &w[..1])?;
+            if w[1].is_nan() {
+                return Err(err(file, "[effects] window", "must not be nan".into()));
+            }
+        }
         let trajectory: Box<dyn Trajectory<N>> = match t.kind.as_str() {
             "hold" | "cartesian" => Box::new(Quintic {
                 q0,
@@ -1029,6 +1046,7 @@ impl<const N: usize> Runner<N> {
                             format!("each waypoint is [t, q_1..q_{n}]"),
                         ));
                     }
+                    finite(file, "[trajectory] points", &p[..1])?;
                     points.push((p[0], vector::<N>(&p[1..], n, file, "[trajectory] points")?));
                 }
                 if points.windows(2).any(|w| !(w[1].0 > w[0].0)) {
@@ -1069,6 +1087,51 @@ impl<const N: usize> Runner<N> {
         let mut max_k: f64 = 0.0;
         for (k, o) in scenario.obstacles.iter().enumerate() {
             let el = format!("[[obstacles]] #{}", k + 1);
+            // A massless obstacle would divide by zero, a negative spring or damper feed
+            // energy into the contact, and a flat wall has no inside.
+            let refuse = |key: &str, ok: bool, what: &str| {
+                if ok {
+                    Ok(())
+                } else {
+                    Err(err(file, &format!("{el} {key}"), what.into()))
+                }
+            };
+            for (key, v) in [
+                ("position", &o.position[..]),
+                ("velocity", &o.velocity[..]),
+                ("point", &o.point[..]),
+                (
+                    "half_extents",
+                    o.half_extents.as_ref().map_or(&[][..], |h| &h[..]),
+                ),
+                ("mass", o.mass.as_slice()),
+                ("stiffness", o.stiffness.as_slice()),
+                ("damping", o.damping.as_slice()),
+                ("anchor", o.anchor.as_ref().map_or(&[][..], |a| &a[..])),
+            ] {
+                finite(file, &format!("{el} {key}"), v)?;
+            }
+            refuse("mass", o.mass.is_none_or(|m| m > 0.0), "must be > 0")?;
+            refuse(
+                "stiffness",
+                o.stiffness.is_none_or(|x| x >= 0.0),
+                "must be >= 0",
+            )?;
+            refuse(
+                "damping",
+                o.damping.is_none_or(|x| x >= 0.0),
+                "must be >= 0",
+            )?;
+            refuse(
+                "anchor",
+                o.anchor.is_none_or(|a| a.iter().all(|x| *x >= 0.0)),
+                "stiffness and damping must be >= 0",
+            )?;
+            refuse(
+                "half_extents",
+                o.half_extents.is_none_or(|h| h.iter().all(|x| *x > 0.0)),
+                "must be > 0",
+            )?;
             let p = Vec3::from(o.position);
             let mut obstacle = match o.kind.as_str() {
                 "head" => Obstacle::head(p),
@@ -1127,6 +1190,15 @@ impl<const N: usize> Runner<N> {
         let mut loads = Vec::new();
         for (k, l) in scenario.loads.iter().enumerate() {
             let el = format!("[[loads]] #{}", k + 1);
+            // `end` may be infinite: the load then stays on.
+            for (key, v) in [
+                ("point", &l.point[..]),
+                ("force", l.force.as_ref().map_or(&[][..], |f| &f[..])),
+                ("start", &[l.start][..]),
+                ("ramp", &[l.ramp][..]),
+            ] {
+                finite(file, &format!("{el} {key}"), v)?;
+            }
             let kind = match (&l.force, &l.torque, &l.link) {
                 (Some(force), None, Some(link)) => {
                     let f = robot

@@ -1641,6 +1641,62 @@ fn scenario_errors_name_the_offending_key() {
             "[reaction] monitor",
             "\"nobody\"",
         ),
+        // TOML has nan and inf: the numbers nothing else bounds are refused by name (a nan
+        // start time made the whole run nan; a massless head divided by zero and silently
+        // took no contact).
+        (
+            format!(
+                "{base}{ctl}[trajectory]\nkind = \"quintic\"\nq1 = [0.0]\nt0 = nan\nduration = 1.0\n"
+            ),
+            "[trajectory] t0",
+            "must be finite",
+        ),
+        (
+            format!(
+                "{base}{ctl}[trajectory]\nkind = \"waypoints\"\npoints = [[inf, 0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0]]\n"
+            ),
+            "[trajectory] points",
+            "must be finite",
+        ),
+        (
+            format!("{base}{ctl}[effects]\nall = true\nwindow = [nan, 4.0]\n"),
+            "[effects] window",
+            "must be finite",
+        ),
+        (
+            format!("{base}{ctl}[[obstacles]]\nkind = \"head\"\nmass = 0.0\n"),
+            "[[obstacles]] #1 mass",
+            "must be > 0",
+        ),
+        (
+            format!(
+                "{base}{ctl}[[obstacles]]\nkind = \"wall\"\n[[obstacles]]\nkind = \"head\"\nposition = [0.5, nan, 0.5]\n"
+            ),
+            "[[obstacles]] #2 position",
+            "must be finite",
+        ),
+        (
+            format!("{base}{ctl}[[obstacles]]\nkind = \"hand\"\ndamping = -1.0\n"),
+            "[[obstacles]] #1 damping",
+            "must be >= 0",
+        ),
+        (
+            format!("{base}{ctl}[[obstacles]]\nkind = \"hand\"\nanchor = [100.0, -1.0]\n"),
+            "[[obstacles]] #1 anchor",
+            "must be >= 0",
+        ),
+        (
+            format!("{base}{ctl}[[obstacles]]\nkind = \"wall\"\nhalf_extents = [0.5, 0.5, 0.0]\n"),
+            "[[obstacles]] #1 half_extents",
+            "must be > 0",
+        ),
+        (
+            format!(
+                "{base}{ctl}[[loads]]\nlink = \"lwr_link_4\"\nforce = [nan, 0.0, 0.0]\nstart = 0.0\nend = inf\n"
+            ),
+            "[[loads]] #1 force",
+            "must be finite",
+        ),
         (format!("q0 = [0.0]\n{ctl}"), "", "missing field `duration`"),
         (
             format!("{base}[controller]\nkp = [1.0]\n"),
