@@ -373,18 +373,17 @@ impl<const N: usize> Simulator<N> {
                 let f = self.params.motor_friction[i];
                 let w = 1.0 / self.params.motor_inertia[i];
                 let v_free = x.theta_dot[i] + w * h * carried_theta[i];
-                let (level, l) = if f.is_zero() {
+                let (hold, l) = if f.is_zero() {
                     (0.0, 0.0)
                 } else {
-                    let level = f.level(v_free);
-                    (level, implicit_impulse(v_free, w, h, level, f.viscous))
+                    (f.hold(), implicit_impulse(v_free, w, h, &f))
                 };
                 let correction = l - h * carried_theta[i];
                 x.theta_dot[i] -= w * correction;
                 x.theta[i] -= 0.5 * h * w * correction;
                 // As on the link side: a stuck motor carries its hold only while its joint's
                 // mode is resolved (omega_J h <= 2).
-                let stuck = level > 0.0 && v_free.abs() <= w * h * level;
+                let stuck = hold > 0.0 && v_free.abs() <= w * h * hold;
                 let fast = stuck && {
                     let o = *omega.get_or_insert_with(|| self.joint_modes(&x0.q));
                     o[i] * h > STUCK_CARRY_OMEGA_H
