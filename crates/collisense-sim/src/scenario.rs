@@ -356,8 +356,9 @@ impl Scenario {
                     file,
                     "[effects]",
                     format!(
-                        "unknown effect `{k}` (known: all, {})",
-                        Effects::NAMES.join(", ")
+                        "unknown effect `{k}` (known: all, {}, {})",
+                        Effects::NAMES.join(", "),
+                        Effects::EXTRA_NAMES.join(", ")
                     ),
                 ));
             }

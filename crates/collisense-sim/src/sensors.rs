@@ -39,6 +39,9 @@ pub struct Effects {
     pub position_delay: bool,
     /// 8) Delay of tau_J (`joint_torque_delay`).
     pub torque_delay: bool,
+    /// Beyond the survey's list: uniform noise on the measured motor torque (+-
+    /// `motor_torque_noise`, zero in the LWR profile).
+    pub motor_torque_noise: bool,
 }
 
 impl Effects {
@@ -58,6 +61,7 @@ impl Effects {
             payload_model_error: true,
             position_delay: true,
             torque_delay: true,
+            motor_torque_noise: true,
         }
     }
 
@@ -78,7 +82,10 @@ impl Effects {
         "torque_delay",
     ];
 
-    /// Only the effect named `name` (one of [`Effects::NAMES`]).
+    /// The effects beyond the survey's list (not in the Fig. 8 table).
+    pub const EXTRA_NAMES: [&'static str; 1] = ["motor_torque_noise"];
+
+    /// Only the effect named `name` (one of [`Effects::NAMES`] or [`Effects::EXTRA_NAMES`]).
     pub fn only(name: &str) -> Option<Self> {
         let mut e = Effects::default();
         e.set(name, true).then_some(e)
@@ -100,6 +107,7 @@ impl Effects {
             "payload_model_error" => &mut self.payload_model_error,
             "position_delay" => &mut self.position_delay,
             "torque_delay" => &mut self.torque_delay,
+            "motor_torque_noise" => &mut self.motor_torque_noise,
             "delays" => {
                 self.position_delay = on;
                 self.torque_delay = on;
@@ -177,6 +185,9 @@ pub struct SensorChain<const N: usize> {
     gear: JointVector<N>,
     torque_range: JointVector<N>,
     noise: Noise,
+    /// The motor torque's own generator, so that switching it on leaves the tau_J noise as
+    /// it was.
+    motor_noise: Noise,
     theta_delay: Delay<N>,
     tau_delay: Delay<N>,
     /// The front-end filter states and their last inputs `(y, u)`.
@@ -257,6 +268,7 @@ impl<const N: usize> SensorChain<N> {
             gear,
             torque_range,
             noise: Noise(seed ^ 0x5EED_5EED_5EED_5EED),
+            motor_noise: Noise(seed ^ 0x7A0_7A0_7A0_7A0),
             theta_delay: Delay::new(theta_delay),
             tau_delay: Delay::new(tau_delay),
             theta_filt: None,
@@ -438,6 +450,12 @@ impl<const N: usize> SensorChain<N> {
         } else {
             x.theta_dot
         };
+        let mut tau_m = *tau_m;
+        if e.motor_torque_noise && s.motor_torque_noise > 0.0 {
+            for i in 0..n {
+                tau_m[i] += self.motor_noise.uniform(s.motor_torque_noise);
+            }
+        }
         self.q_prev = Some((t, q, qd));
         self.theta_prev = Some((t, theta));
         JointState {
@@ -446,7 +464,7 @@ impl<const N: usize> SensorChain<N> {
             qd,
             theta,
             theta_dot,
-            tau_m: *tau_m,
+            tau_m,
             tau_j: tau,
             ..Default::default()
         }

@@ -1236,3 +1236,62 @@ fn the_runner_applies_the_profile_values_per_joint() {
         println!("runner at {rate} Hz: theta and tau_J are the truth of {d} samples before");
     }
 }
+
+/// Beyond the survey's list, `motor_torque_noise`: uniform noise on the measured motor
+/// torque within +- the profile's amplitude (0.4 N m here; the LWR profile gives none), on
+/// its own generator, so switching it on leaves every other measured signal, the tau_J noise
+/// included, as it was.
+#[test]
+fn motor_torque_noise_is_uniform_and_leaves_the_other_signals_alone() {
+    let l = lwr();
+    assert_eq!(l.spec.motor_torque_noise, 0.0, "the LWR profile has none");
+    let a = 0.4;
+    let spec = Sensors {
+        motor_torque_noise: a,
+        ..l.spec
+    };
+    let chain_with = |spec: Sensors, effects: Effects| {
+        SensorChain::<N>::new(N, effects, spec, l.stiffness, l.gear, l.range, 1e-3, 7)
+    };
+    let samples = 5000;
+    let alone = drive(
+        &mut chain_with(spec, only("motor_torque_noise")),
+        1e-3,
+        1,
+        samples,
+        moving,
+    );
+    let noise: Vec<f64> = alone
+        .iter()
+        .flat_map(|r| (0..N).map(move |i| r.m.tau_m[i] - TAU_M[i]))
+        .collect();
+    for r in &alone {
+        assert_eq!(
+            (r.m.q, r.m.qd, r.m.theta, r.m.theta_dot, r.m.tau_j),
+            (r.x.q, r.x.qd, r.x.theta, r.x.theta_dot, r.tau_j)
+        );
+    }
+    let peak = noise.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let mean = noise.iter().sum::<f64>() / noise.len() as f64;
+    println!("motor torque noise: peak {peak:.5}, mean {mean:.1e}");
+    // Within +-0.4 (plus the rounding of tau_m + n - tau_m, 1e-15) and filling it:
+    // P(35 000 draws all below 0.4 (1 - 1e-3)) = e^-35; the mean within five standard
+    // errors, 5 (0.4 / sqrt 3) / sqrt(35 000) = 6.2e-3.
+    assert!(peak <= a + 1e-14 && peak >= a * (1.0 - 1e-3), "peak {peak}");
+    assert!(mean.abs() < 6.2e-3, "mean {mean}");
+    // With every effect on, the motor noise changes tau_m and nothing else.
+    let run = |spec: Sensors| drive(&mut chain_with(spec, Effects::all()), 1e-3, 3, 500, moving);
+    let (quiet, noisy) = (run(l.spec), run(spec));
+    for (a, b) in quiet.iter().zip(&noisy) {
+        assert_eq!(
+            (a.m.q, a.m.qd, a.m.theta, a.m.theta_dot, a.m.tau_j),
+            (b.m.q, b.m.qd, b.m.theta, b.m.theta_dot, b.m.tau_j)
+        );
+        assert_eq!(
+            a.m.tau_m,
+            V::from_column_slice(&TAU_M),
+            "no motor noise in the profile"
+        );
+        assert!(b.m.tau_m != a.m.tau_m);
+    }
+}
