@@ -462,6 +462,14 @@ impl<const N: usize> Monitor<N> {
             .as_ref()
             .map(|t| resolve(t, "contact_thresholds"))
             .transpose()?;
+        if let (Some(hi), Some(lo)) = (&thresholds, &contact) {
+            if let Some(i) = (0..n).find(|&i| hi[i] < lo[i]) {
+                return Err(err(format!(
+                    "`contact_thresholds` must not exceed `thresholds`: {} > {} on joint {}",
+                    lo[i], hi[i], robot.joint_names[i]
+                )));
+            }
+        }
         let detector = thresholds.map(|hi| {
             let lo = contact.unwrap_or(hi);
             let dof = if matches!(

@@ -177,3 +177,25 @@ fn calibration_file_round_trip_and_apply() {
     let s = e.to_string();
     assert!(s.contains("cal.toml") && s.contains("frictions"), "{s}");
 }
+
+/// A monitor's `contact_thresholds` (the lower level) may not exceed its `thresholds` (the
+/// collision level) on any joint: the contact flag would then miss what the collision flag
+/// saw. Equal levels are one level.
+#[test]
+fn contact_thresholds_may_not_exceed_the_collision_thresholds() {
+    let r = robot();
+    let build = |contact: &str| {
+        let text = format!(
+            "[[monitor]]\nname = \"m\"\nmethod = \"momentum_observer\"\nthresholds = [1.0, 2.0]\ncontact_thresholds = {contact}\n"
+        );
+        let f = MonitorsFile::from_str_named(&text, "inline").unwrap_or_else(|e| panic!("{e}"));
+        Monitor::<N>::new(&r, &f.monitor[0], "inline", 0).map(|_| ())
+    };
+    build("[0.5, 2.0]").unwrap_or_else(|e| panic!("{e}"));
+    let e = build("[0.5, 2.5]").expect_err("contact above collision on joint 2");
+    assert!(
+        e.message
+            .contains("`contact_thresholds` must not exceed `thresholds`: 2.5 > 2 on joint"),
+        "{e}"
+    );
+}
