@@ -577,6 +577,34 @@ def test_torque_tube_reference_band(lwr):
     assert np.allclose(mu, centre[-1], atol=1e-12)
 
 
+def test_torque_tube_memory_grows_as_it_records(lwr):
+    """The tube's storage (1 kB a point: 64 joints' band) grows towards the capacity as a
+    first run records, so the largest capacity costs nothing up front; past the first storage
+    the tube answers as one whose capacity was exact."""
+    n = lwr.dof
+    big = cs.TorqueTube(lwr, 1e-3, capacity=10_000_000)  # used to reserve 10 GB here
+    exact = cs.TorqueTube(lwr, 1e-3, capacity=3000)
+    taus = np.sin(np.arange(3000)[:, None] * 1e-3 * np.arange(1, n + 1)) * 5.0
+    for tube in (big, exact):
+        for tau in taus:
+            tube.record(tau)
+        tube.finish_run()
+        assert len(tube) == 3000
+    # Grown 1024 -> 2048 -> 3000 points, and no further.
+    full = cs.TorqueTube(lwr, 1e-3, capacity=3000)
+    for tau in taus:
+        full.record(tau)
+    with pytest.raises(ValueError, match="full"):
+        full.record(taus[0])
+    assert len(full) == 3000
+    for tube in (big, exact):
+        tube.start_run()
+    probe = taus[::-1] * 0.5
+    np.testing.assert_array_equal(
+        np.array([big.step(tau) for tau in probe]), np.array([exact.step(tau) for tau in probe])
+    )
+
+
 def test_torque_tube_step_is_repeatable_and_validates(lwr):
     n = lwr.dof
     tube = cs.TorqueTube(lwr, 0.01, capacity=5, torque="joint")

@@ -940,11 +940,30 @@ impl PyLinkStateEstimator {
     }
 }
 
+/// The torque tube's first storage, in points (1 MB); it doubles as a first run fills it.
+const TUBE_FIRST_STORAGE: usize = 1024;
+
+/// Storage for `len` tube points, or a MemoryError if there is not that much memory.
+fn tube_storage(len: usize) -> PyResult<Vec<TubeSample<MAX>>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(len).map_err(|_| {
+        pyo3::exceptions::PyMemoryError::new_err(format!(
+            "torque tube: no memory for {len} points of {} bytes",
+            core::mem::size_of::<TubeSample<MAX>>()
+        ))
+    })?;
+    v.resize(len, TubeSample::default());
+    Ok(v)
+}
+
 /// Motor (or joint) torque tube of Table I: record reference runs, then mu = tau_ref(t) - tau.
 #[pyclass(name = "TorqueTube", module = "collisense._native")]
 pub struct PyTorqueTube {
     model: Py<PyModel>,
     inner: TorqueTube<MAX, Vec<TubeSample<MAX>>>,
+    /// The most points the tube may hold; its storage grows towards it as it records (a
+    /// point holds 64 joints' band, 1 kB).
+    capacity: usize,
     clock: Clock,
     torque: TorqueSource,
 }
@@ -960,10 +979,11 @@ impl PyTorqueTube {
                 "capacity: must be between 1 and 10_000_000",
             ));
         }
-        let inner = TorqueTube::new(src, vec![TubeSample::default(); capacity]);
+        let inner = TorqueTube::new(src, tube_storage(capacity.min(TUBE_FIRST_STORAGE))?);
         Ok(Self {
             model,
             inner,
+            capacity,
             clock: Clock {
                 dt: check_dt(dt)?,
                 last: None,
@@ -987,6 +1007,14 @@ impl PyTorqueTube {
     /// Records a reference sample.
     #[pyo3(signature = (tau, t=None))]
     fn record(&mut self, tau: &Bound<'_, PyAny>, t: Option<f64>) -> PyResult<()> {
+        // A first run that fills the storage: double it, up to the capacity.
+        let held = self.inner.capacity();
+        if self.inner.runs() == 0 && self.inner.len() == held && held < self.capacity {
+            let grown = tube_storage((2 * held).min(self.capacity))?;
+            if self.inner.replace_buffer(grown).is_err() {
+                return Err(PyValueError::new_err("torque tube: storage could not grow"));
+            }
+        }
         let pm = self.model.get();
         let t = self.clock.next(t)?;
         let mut s = JointState {

@@ -67,6 +67,26 @@ impl<const N: usize, S: AsMut<[TubeSample<N>]> + AsRef<[TubeSample<N>]>> TorqueT
         self.len
     }
 
+    /// How many reference points the storage holds.
+    pub fn capacity(&self) -> usize {
+        self.buffer.as_ref().len()
+    }
+
+    /// Moves the recorded points into `buffer` and returns the old storage, so a host with an
+    /// allocator can grow the tube as it records. Refused, with `buffer` handed back, if it
+    /// cannot hold the [`TorqueTube::len`] points recorded.
+    pub fn replace_buffer(&mut self, mut buffer: S) -> Result<S, S> {
+        let len = self.len;
+        match (
+            buffer.as_mut().get_mut(..len),
+            self.buffer.as_ref().get(..len),
+        ) {
+            (Some(to), Some(from)) => to.copy_from_slice(from),
+            _ => return Err(buffer),
+        }
+        Ok(core::mem::replace(&mut self.buffer, buffer))
+    }
+
     /// True if nothing was recorded.
     pub fn is_empty(&self) -> bool {
         self.len == 0
