@@ -192,7 +192,7 @@ class EnergyObserver:
         dt: float,
         form: Literal["kinetic", "total"] = "kinetic",
         torque: _Torque = "motor",
-        integration: Literal["trapezoid", "zoh"] = "trapezoid",
+        integration: Literal["trapezoid", "zoh", "zero_order_hold"] = "trapezoid",
     ) -> None:
         """Scalar gain k_O > 0, nominal sample time dt [s]."""
     @property
@@ -306,7 +306,7 @@ class TorqueTube:
     """Motor (or joint) torque tube of Table I: record reference runs, then mu = tau_ref(t) - tau."""
 
     def __init__(self, model: Model, dt: float, capacity: int = 100000, torque: _Torque = "motor") -> None:
-        """A tube holding up to `capacity` reference points."""
+        """A tube holding up to `capacity` reference points (its memory grows as it records)."""
     def start_run(self) -> None:
         """Starts a run (recording or monitoring); time restarts at the next sample."""
     def finish_run(self) -> None:
@@ -409,16 +409,16 @@ class Detector:
 
     def __init__(
         self,
-        contact: float | ArrayLike,
+        contact: ArrayLike,
         collision: float | ArrayLike | None = None,
         debounce: int = 1,
         accelerating: tuple[float | ArrayLike, float | ArrayLike] | None = None,
         acceleration_level: float | ArrayLike | None = None,
         speed_gain: float | ArrayLike | None = None,
     ) -> None:
-        """Contact and collision levels (n,) (collision defaults to contact)."""
+        """Contact and collision levels (n,) (collision defaults to contact, and may not be below it)."""
     def reset(self) -> None:
-        """Clears the latch."""
+        """Clears the latch; time may start again."""
     def step(self, mu: ArrayLike, t: float, qd: ArrayLike | None = None, qdd: ArrayLike | None = None) -> _Detection:
         """One sample of mu at time t -> detection state."""
     def run(self, mu: ArrayLike, t: ArrayLike, qd: ArrayLike | None = None, qdd: ArrayLike | None = None) -> _DetectionRun:

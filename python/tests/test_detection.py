@@ -95,6 +95,8 @@ def test_calibrate_thresholds_errors():
         ([good, np.array([[1.0, np.nan, 0.0]])], "mu[1]"),
         (np.array([[1.0, 2.0, np.inf]]), "mu"),
         ([], "mu"),
+        (np.zeros((0, 3)), "mu"),  # no rows: zero thresholds would flag every sample
+        ([np.zeros((0, 3)), np.zeros((0, 3))], "mu"),
         (np.ones(3), "mu"),
     ]
     for mu, arg in cases:
@@ -405,6 +407,54 @@ def test_detector_run_and_step_agree_on_non_finite_mu():
         a, b = cs.Detector([1.0, 1.0]), cs.Detector([1.0, 1.0])
         r = a.run(mu, t)
         assert r["collision"].tolist() == [b.step(mu[k], float(t[k]))["collision"] for k in range(3)]
+
+
+def test_detector_run_refuses_non_finite_speeds_as_step_does():
+    """A nan in qd made the levels nan, which count as crossings, so run() latched a collision
+    no joint saw (step() refused it); a nan qdd silently dropped the accelerating levels. Both
+    are refused, naming the argument and the row, and the refused batch leaves no trace."""
+    mu = np.zeros((3, 2))
+    t = np.array([0.0, 0.1, 0.2])
+    for arg in ["qd", "qdd"]:
+        bad = np.zeros((3, 2))
+        bad[1, 0] = np.nan
+        d = cs.Detector([1.0, 1.0], accelerating=([2.0, 2.0], [3.0, 3.0]), acceleration_level=5.0)
+        with pytest.raises(ValueError, match=rf"{arg}: row 1 column 0 is not finite"):
+            d.run(mu, t, **{arg: bad})
+        with pytest.raises(ValueError, match=arg):
+            d.step(mu[1], 0.1, **{arg: bad[1]})
+        assert not d.run(mu, t)["collision"].any()
+
+
+def test_detector_refuses_time_going_back_until_reset():
+    """The latch keeps the time of the first crossing: time may not go back (equal times are
+    fine), in step() or within or across run() batches, until reset()."""
+    d = cs.Detector([1.0])
+    d.step(np.zeros(1), 1.0)
+    d.step(np.zeros(1), 1.0)
+    with pytest.raises(ValueError, match="goes back from 1.0 to 0.5"):
+        d.step(np.array([5.0]), 0.5)
+    with pytest.raises(ValueError, match=r"t: row 0"):
+        d.run(np.array([[5.0], [5.0]]), np.array([0.5, 2.0]))
+    with pytest.raises(ValueError, match=r"t: row 2 goes back"):
+        d.run(np.array([[0.0], [0.0], [5.0]]), np.array([1.0, 1.5, 1.2]))
+    assert not d.step(np.zeros(1), 3.0)["collision"], "the refused batches left no trace"
+    d.reset()
+    r = d.run(np.array([[5.0], [0.0]]), np.array([0.0, 0.1]))
+    assert r["collision_time"] == 0.0
+
+
+def test_detector_levels_are_ordered():
+    """The collision level may not be below the contact level (contact would then miss what
+    collision saw), nor the accelerating pair's; acceleration_level alone switches nothing."""
+    for make, arg in [
+        (lambda: cs.Detector([1.0, 2.0], [1.5, 1.5]), "collision"),
+        (lambda: cs.Detector([1.0], accelerating=([3.0], [2.0]), acceleration_level=1.0), "accelerating"),
+        (lambda: cs.Detector([1.0], acceleration_level=1.0), "acceleration_level"),
+    ]:
+        with pytest.raises(ValueError, match=arg):
+            make()
+    cs.Detector([1.0, 2.0], [1.0, 2.0])  # equal levels are one level
 
 
 def test_detector_refuses_non_finite_time():

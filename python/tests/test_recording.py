@@ -309,6 +309,41 @@ def test_write_mcap_rejects_bad_input(tmp_path):
         cs.write_mcap(p, names, t, q, qd, residuals={"r": np.zeros((4, 3))})
 
 
+def test_write_mcap_refuses_what_a_recording_cannot_hold(tmp_path):
+    """Times the unsigned stamps cannot hold, numbers JSON cannot hold and residuals of the
+    wrong shape are refused by name; before, inf was written as 0 s, negative times as 0 s on
+    the monitor channels only, and a scalar residual raised an IndexError."""
+    t, q, qd, tau = _synthetic(n=3, T=4)
+    names = ["a", "b", "c"]
+    p = tmp_path / "bad.mcap"
+    for bad, row in [(np.inf, 3), (np.nan, 0), (-2.0, 0), (2.0**33, 3)]:
+        tt = t.copy()
+        tt[row] = bad
+        if row == 0 and bad == -2.0:
+            tt = tt - 3.0  # increasing, but negative
+        with pytest.raises(ValueError, match=rf"t: row {row} is"):
+            cs.write_mcap(p, names, tt, q, qd)
+    cs.write_mcap(p, names[:1], np.array([0.0]), q[:1, :1], qd[:1, :1])  # one row at 0 s is fine
+    qn = q.copy()
+    qn[2, 1] = np.nan
+    with pytest.raises(ValueError, match=r"q: row 2 column 1 is not finite"):
+        cs.write_mcap(p, names, t, qn, qd)
+    with pytest.raises(ValueError, match=r"tau_j: row 2 column 1 is not finite"):
+        cs.write_mcap(p, names, t, q, qd, tau_j=qn)
+    for value in [1.0, [1.0, 2.0], np.zeros((4, 0)), np.zeros((4, 2, 1)), np.full(4, np.inf)]:
+        with pytest.raises(ValueError, match=r"residuals\[r\]"):
+            cs.write_mcap(p, names, t, q, qd, residuals={"r": value})
+
+
+def test_read_mcap_of_an_empty_recording_keeps_the_joint_count(tmp_path):
+    p = tmp_path / "empty.mcap"
+    cs.write_mcap(p, ["a", "b", "c"], np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)))
+    js = cs.read_mcap(p)["joint_state"]
+    assert js["t"].shape == (0,)
+    for key in ["q", "qd", "theta", "theta_dot", "tau_m", "tau_j"]:
+        assert js[key].shape == (0, 3), key
+
+
 # --- a ROS 2 JointState file from another writer -------------------------------------------------
 
 

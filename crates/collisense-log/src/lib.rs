@@ -1057,6 +1057,12 @@ fn read_indexed(
             col.see(c);
         }
     }
+    // A recording without a joint state still names its joints on the /joint_state channel.
+    if col.rec.joint_names.is_empty() {
+        if let Some(c) = summary.channels.values().find(|c| c.topic == JOINT_STATE) {
+            col.see(c);
+        }
+    }
     Some(col.finish())
 }
 

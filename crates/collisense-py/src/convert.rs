@@ -111,6 +111,16 @@ pub fn matrix_2d<'py>(
     Ok(arr)
 }
 
+/// Refuses a (T, n) array with a nan or an infinity, naming its row and column.
+pub fn check_finite_2d(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<()> {
+    match a.as_array().indexed_iter().find(|(_, x)| !x.is_finite()) {
+        Some(((r, c), x)) => Err(PyValueError::new_err(format!(
+            "{name}: row {r} column {c} is not finite ({x})"
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// The first `n` entries of a joint vector as a numpy array.
 pub fn to_py_vector<'py>(
     py: Python<'py>,

@@ -16,7 +16,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{
-    MAX, joint_vector, matrix_2d, to_py_array2, to_py_vec, to_py_vector, vec3, vector_1d,
+    MAX, check_finite_2d, joint_vector, matrix_2d, to_py_array2, to_py_vec, to_py_vector, vec3,
+    vector_1d,
 };
 use crate::model::PyModel;
 use crate::monitors::{gain_vector, sample_err};
@@ -46,20 +47,17 @@ fn matrix_any<'py>(
             "{name}: expected 1 to {MAX} columns, got {cols}"
         )));
     }
-    if let Some((k, _)) = arr.as_array().indexed_iter().find(|(_, x)| !x.is_finite()) {
-        return Err(PyValueError::new_err(format!(
-            "{name}: row {} column {} is not finite",
-            k.0, k.1
-        )));
-    }
+    check_finite_2d(&arr, name)?;
     let _ = rows;
     Ok(arr)
 }
 
 fn len_of(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
-    let n = obj
-        .len()
-        .map_err(|_| PyValueError::new_err(format!("{name}: expected a 1-D array")))?;
+    let n = obj.len().map_err(|_| {
+        PyValueError::new_err(format!(
+            "{name}: expected a 1-D array, one level per joint (it gives the joint count)"
+        ))
+    })?;
     if n == 0 || n > MAX {
         return Err(PyValueError::new_err(format!(
             "{name}: length must be 1..={MAX}, got {n}"
@@ -149,7 +147,8 @@ pub fn calibrate_thresholds<'py>(
             c.add(&row);
         }
     }
-    let Some(c) = cal else {
+    let Some(c) = cal.filter(|c| c.samples() > 0) else {
+        // No rows: thresholds of zero would flag every sample.
         return Err(PyValueError::new_err("mu: no data"));
     };
     let m = match margin {
@@ -251,6 +250,38 @@ pub fn filter_signal<'py>(
 pub struct PyDetector {
     n: usize,
     inner: Detector<MAX>,
+    /// The last sample's time: the detector refuses time going back (its latch keeps the
+    /// time of the first crossing).
+    last_t: Option<f64>,
+}
+
+/// Refuses a collision level below the contact level on some joint: the contact flag would
+/// then miss what the collision flag saw.
+fn check_levels(
+    lo: &JointVector<MAX>,
+    hi: &JointVector<MAX>,
+    n: usize,
+    what: &str,
+) -> PyResult<()> {
+    match (0..n).find(|&i| hi[i] < lo[i]) {
+        Some(i) => Err(PyValueError::new_err(format!(
+            "{what}: the collision level {} is below the contact level {} on joint {i}",
+            hi[i], lo[i]
+        ))),
+        None => Ok(()),
+    }
+}
+
+impl PyDetector {
+    /// `t` if it does not go back from the last sample's.
+    fn check_time(&self, t: f64, what: &str) -> PyResult<()> {
+        match self.last_t {
+            Some(last) if t < last => Err(PyValueError::new_err(format!(
+                "{what}: goes back from {last:?} to {t:?}"
+            ))),
+            _ => Ok(()),
+        }
+    }
 }
 
 fn detection_dict<'py>(
@@ -287,12 +318,15 @@ impl PyDetector {
             Some(c) => threshold_vector(c, "collision", n)?,
             None => lo,
         };
+        check_levels(&lo, &hi, n, "collision")?;
         let mut policy = ThresholdPolicy::two_level(lo, hi);
         if let Some((a, b)) = accelerating {
-            policy.accelerating = Some((
+            let (a, b) = (
                 threshold_vector(&a, "accelerating[0]", n)?,
                 threshold_vector(&b, "accelerating[1]", n)?,
-            ));
+            );
+            check_levels(&a, &b, n, "accelerating")?;
+            policy.accelerating = Some((a, b));
             let level = acceleration_level.ok_or_else(|| {
                 PyValueError::new_err("acceleration_level: required with accelerating")
             })?;
@@ -301,15 +335,22 @@ impl PyDetector {
         if let Some(g) = speed_gain {
             policy.speed_gain = threshold_vector(g, "speed_gain", n)?;
         }
+        if let (None, Some(_)) = (&policy.accelerating, acceleration_level) {
+            return Err(PyValueError::new_err(
+                "acceleration_level: only with accelerating (the levels it switches to)",
+            ));
+        }
         Ok(Self {
             n,
             inner: Detector::new(n, policy, debounce),
+            last_t: None,
         })
     }
 
-    /// Clears the latch.
+    /// Clears the latch; time may start again.
     fn reset(&mut self) {
         self.inner.reset();
+        self.last_t = None;
     }
 
     /// One sample of mu at time t (qd, qdd for motion-dependent thresholds) -> dict.
@@ -326,6 +367,7 @@ impl PyDetector {
         if !t.is_finite() {
             return Err(PyValueError::new_err(format!("t: must be finite, got {t}")));
         }
+        self.check_time(t, "t")?;
         let mu = joint_vector(mu, "mu", n)?;
         let qd = match qd {
             Some(x) => joint_vector(x, "qd", n)?,
@@ -336,6 +378,7 @@ impl PyDetector {
             None => JointVector::zeros(),
         };
         let d = *self.inner.step(t, &mu, &qd, &qdd);
+        self.last_t = Some(t);
         detection_dict(py, &d, n)
     }
 
@@ -355,28 +398,30 @@ impl PyDetector {
         let mv = m.as_array();
         let rows = mv.dim().0;
         let times = vector_1d(t, "t", rows)?;
-        if let Some(k) = times.as_array().iter().position(|x| !x.is_finite()) {
+        let tv = times.as_array();
+        if let Some(k) = tv.iter().position(|x| !x.is_finite()) {
             return Err(PyValueError::new_err(format!("t: row {k} is not finite")));
         }
-        if let Some((k, _)) = mv.indexed_iter().find(|(_, x)| !x.is_finite()) {
+        if let Some(&t0) = tv.first() {
+            self.check_time(t0, "t: row 0")?;
+        }
+        if let Some(k) = (1..rows).find(|&k| tv[k] < tv[k - 1]) {
             return Err(PyValueError::new_err(format!(
-                "mu: row {} column {} is not finite",
-                k.0, k.1
+                "t: row {k} goes back from {:?} to {:?}",
+                tv[k - 1],
+                tv[k]
             )));
         }
-        if let Some(k) = times.as_array().iter().position(|x| !x.is_finite()) {
-            return Err(PyValueError::new_err(format!("t: row {k} is not finite")));
-        }
-        if let Some((k, _)) = mv.indexed_iter().find(|(_, x)| !x.is_finite()) {
-            return Err(PyValueError::new_err(format!(
-                "mu: row {} column {} is not finite",
-                k.0, k.1
-            )));
-        }
-        let qd = qd.map(|a| matrix_2d(a, "qd", Some(rows), n)).transpose()?;
-        let qdd = qdd
-            .map(|a| matrix_2d(a, "qdd", Some(rows), n))
-            .transpose()?;
+        check_finite_2d(&m, "mu")?;
+        // As step() refuses them: a nan speed would make the levels nan, which count as
+        // crossings, and latch a collision no joint saw.
+        let checked = |a: &Bound<'py, PyAny>, name: &str| {
+            let m = matrix_2d(a, name, Some(rows), n)?;
+            check_finite_2d(&m, name)?;
+            Ok::<_, PyErr>(m)
+        };
+        let qd = qd.map(|a| checked(a, "qd")).transpose()?;
+        let qdd = qdd.map(|a| checked(a, "qdd")).transpose()?;
         let mut contact = Vec::with_capacity(rows);
         let mut collision = Vec::with_capacity(rows);
         let get = |a: &Option<numpy::PyReadonlyArray2<'py, f64>>, k: usize| -> JointVector<MAX> {
@@ -394,6 +439,9 @@ impl PyDetector {
                 .step(times.as_array()[k], &row, &get(&qd, k), &get(&qdd, k));
             contact.push(d.contact);
             collision.push(d.collision);
+        }
+        if let Some(&t) = tv.last() {
+            self.last_t = Some(t);
         }
         let d = *self.inner.state();
         let out = detection_dict(py, &d, n)?;

@@ -9,10 +9,11 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::CollisenseError;
-use crate::convert::{matrix_2d, to_py_array2, to_py_vec, vector_1d};
+use crate::convert::{check_finite_2d, matrix_2d, to_py_array2, to_py_vec, vector_1d};
 
-fn rows<'py>(py: Python<'py>, v: &[Vec<f64>]) -> Bound<'py, PyAny> {
-    let cols = v.iter().map(Vec::len).max().unwrap_or(0);
+/// Rows as a (T, n) array; `n` is `empty_cols` when there is no row.
+fn rows<'py>(py: Python<'py>, v: &[Vec<f64>], empty_cols: usize) -> Bound<'py, PyAny> {
+    let cols = v.iter().map(Vec::len).max().unwrap_or(empty_cols);
     to_py_array2(py, v.len(), cols, |i, j| {
         v[i].get(j).copied().unwrap_or(f64::NAN)
     })
@@ -32,6 +33,7 @@ pub fn read_mcap<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyD
         .detach(|| collisense_log::read(&path))
         .map_err(|e| CollisenseError::new_err(e.to_string()))?;
     let out = PyDict::new(py);
+    let n = rec.joint_names.len();
     out.set_item("joint_names", rec.joint_names.clone())?;
     out.set_item("truncated", rec.truncated)?;
     out.set_item("channels", rec.channels.clone())?;
@@ -40,30 +42,43 @@ pub fn read_mcap<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyD
     js.set_item("t", to_py_vec(py, j.iter().map(|m| m.time()).collect()))?;
     js.set_item(
         "q",
-        rows(py, &j.iter().map(|m| m.q.clone()).collect::<Vec<_>>()),
+        rows(py, &j.iter().map(|m| m.q.clone()).collect::<Vec<_>>(), n),
     )?;
     js.set_item(
         "qd",
-        rows(py, &j.iter().map(|m| m.qd.clone()).collect::<Vec<_>>()),
+        rows(py, &j.iter().map(|m| m.qd.clone()).collect::<Vec<_>>(), n),
     )?;
     js.set_item(
         "theta",
-        rows(py, &j.iter().map(|m| m.theta.clone()).collect::<Vec<_>>()),
+        rows(
+            py,
+            &j.iter().map(|m| m.theta.clone()).collect::<Vec<_>>(),
+            n,
+        ),
     )?;
     js.set_item(
         "theta_dot",
         rows(
             py,
             &j.iter().map(|m| m.theta_dot.clone()).collect::<Vec<_>>(),
+            n,
         ),
     )?;
     js.set_item(
         "tau_m",
-        rows(py, &j.iter().map(|m| m.tau_m.clone()).collect::<Vec<_>>()),
+        rows(
+            py,
+            &j.iter().map(|m| m.tau_m.clone()).collect::<Vec<_>>(),
+            n,
+        ),
     )?;
     js.set_item(
         "tau_j",
-        rows(py, &j.iter().map(|m| m.tau_j.clone()).collect::<Vec<_>>()),
+        rows(
+            py,
+            &j.iter().map(|m| m.tau_j.clone()).collect::<Vec<_>>(),
+            n,
+        ),
     )?;
     out.set_item("joint_state", js)?;
     let mons = PyDict::new(py);
@@ -78,6 +93,7 @@ pub fn read_mcap<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyD
             rows(
                 py,
                 &msgs.iter().map(|m| m.residual.clone()).collect::<Vec<_>>(),
+                n,
             ),
         )?;
         d.set_item(
@@ -106,15 +122,19 @@ pub fn read_mcap<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyD
     )?;
     gt.set_item(
         "tau_ext",
-        rows(py, &g.iter().map(|m| m.tau_ext.clone()).collect::<Vec<_>>()),
+        rows(
+            py,
+            &g.iter().map(|m| m.tau_ext.clone()).collect::<Vec<_>>(),
+            n,
+        ),
     )?;
     gt.set_item(
         "q",
-        rows(py, &g.iter().map(|m| m.q.clone()).collect::<Vec<_>>()),
+        rows(py, &g.iter().map(|m| m.q.clone()).collect::<Vec<_>>(), n),
     )?;
     gt.set_item(
         "qd",
-        rows(py, &g.iter().map(|m| m.qd.clone()).collect::<Vec<_>>()),
+        rows(py, &g.iter().map(|m| m.qd.clone()).collect::<Vec<_>>(), n),
     )?;
     let contacts = PyList::empty(py);
     for m in g {
@@ -176,9 +196,22 @@ pub fn write_mcap(
         return Err(PyValueError::new_err("joint_names: at least one joint"));
     }
     let qa = matrix_2d(q, "q", None, n)?;
+    check_finite_2d(&qa, "q")?;
     let rows_n = qa.as_array().dim().0;
     let ta = vector_1d(t, "t", rows_n)?;
     let times: Vec<f64> = ta.as_array().iter().copied().collect();
+    // The stamps are unsigned seconds and nanoseconds: what they cannot hold is refused
+    // rather than written as another time.
+    if let Some(k) = times
+        .iter()
+        .position(|x| !(x.is_finite() && (0.0..=f64::from(u32::MAX)).contains(x)))
+    {
+        return Err(PyValueError::new_err(format!(
+            "t: row {k} is {}, outside the recordings' stamps (0 to {} s)",
+            times[k],
+            u32::MAX
+        )));
+    }
     if let Some(k) = times.windows(2).position(|w| !(w[1] > w[0])) {
         return Err(PyValueError::new_err(format!(
             "t: must increase (row {})",
@@ -189,6 +222,7 @@ pub fn write_mcap(
         match a {
             Some(a) if !a.is_none() => {
                 let m = matrix_2d(a, name, Some(rows_n), n)?;
+                check_finite_2d(&m, name)?;
                 Ok(Some(
                     m.as_array()
                         .rows()
@@ -215,16 +249,26 @@ pub fn write_mcap(
     if let Some(d) = residuals {
         for (k, v) in d.iter() {
             let name: String = k.extract()?;
+            let what = format!("residuals[{name}]");
             let arr = py
                 .import("numpy")?
-                .call_method1("asarray", (v, "float64"))?;
-            let arr = if arr.getattr("ndim")?.extract::<usize>()? == 1 {
-                arr.call_method1("reshape", ((rows_n, 1usize),))?
-            } else {
-                arr
+                .call_method1("asarray", (v, "float64"))
+                .map_err(|e| {
+                    PyValueError::new_err(format!("{what}: cannot be read as floats ({e})"))
+                })?;
+            let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
+            let arr = match shape[..] {
+                [len] if len == rows_n => arr.call_method1("reshape", ((rows_n, 1usize),))?,
+                [len, cols] if len == rows_n && cols > 0 => arr,
+                _ => {
+                    return Err(PyValueError::new_err(format!(
+                        "{what}: expected shape ({rows_n},) or ({rows_n}, n >= 1), got {shape:?}"
+                    )));
+                }
             };
             let cols: usize = arr.getattr("shape")?.get_item(1)?.extract()?;
-            let m = matrix_2d(&arr, &format!("residuals[{name}]"), Some(rows_n), cols)?;
+            let m = matrix_2d(&arr, &what, Some(rows_n), cols)?;
+            check_finite_2d(&m, &what)?;
             res.push((
                 name,
                 m.as_array()
