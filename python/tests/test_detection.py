@@ -691,7 +691,8 @@ def test_isolate_random_contacts_on_distal_links(lwr, capsules):
 
 def test_isolate_proximal_links_and_no_contact(lwr):
     """On links with fewer than 6 joints only part of the wrench is identifiable: the
-    minimum-norm estimate still reproduces the residual, J_i^T F = mu."""
+    minimum-norm estimate still reproduces the residual, J_i^T F = mu, and no line of action
+    or contact point is claimed from it."""
     rng = np.random.default_rng(8)
     for k, link in enumerate(LWR_BODIES[:5]):
         q = random_q(lwr, rng)
@@ -703,6 +704,9 @@ def test_isolate_proximal_links_and_no_contact(lwr):
         J = lwr.jacobian(q, link)
         assert w["rank"] == np.linalg.matrix_rank(J, tol=1e-9) <= k + 1
         assert np.allclose(J.T @ np.r_[w["force"], w["moment"]], mu, rtol=0, atol=1e-9)
+        # (61) loses information below rank 6: the minimum-norm wrench's line of action was
+        # 3 cm (link 4) to 5 m (link 3) off the true point, so no line or point is given.
+        assert iso["line_point"] is None and iso["push"] is None and iso["pull"] is None
     iso = cs.isolate(lwr, random_q(lwr, rng), np.zeros(7), 0.1)
     assert iso["link"] is None and iso["wrench"] is None
     assert iso["line_point"] is None and iso["push"] is None and iso["pull"] is None

@@ -24,7 +24,8 @@ pub struct Isolation<const N: usize> {
     pub link: ContactLink<N>,
     /// The wrench at the frame of the contact link (61), world-aligned.
     pub wrench: Option<WrenchEstimate>,
-    /// Line of action of the force (63)-(64), world coordinates.
+    /// Line of action of the force (63)-(64), world coordinates (only from a full-rank
+    /// wrench estimate).
     pub line: Option<LineOfAction>,
     /// Candidate contact point A where the force pushes the link (world).
     pub push: Option<Vec3>,
@@ -49,6 +50,9 @@ pub fn wrench_at_link<const N: usize>(
 /// The whole isolation pipeline for one sample: (58), (61), (63)-(64) and the intersection
 /// of the line with the surfaces of the contact link among `surfaces` (body frame). The
 /// pull/push candidates are the last exit and first entry of the line along the force.
+/// The line needs the whole wrench: where the estimate (61) has fewer than 6 independent
+/// directions (a link carried by fewer than 6 joints, or a singular pose), the wrench is the
+/// minimum-norm one and no line or point is given.
 #[allow(clippy::too_many_arguments)]
 pub fn isolate<const N: usize>(
     model: &Model<N>,
@@ -72,6 +76,11 @@ pub fn isolate<const N: usize>(
     };
     let w = wrench_at_link(model, ws, q, body, mu, Some(threshold), cfg)?;
     out.wrench = Some(w);
+    // (61) loses no information only with J_i of full row rank; the minimum-norm wrench of a
+    // rank-deficient J_i has a line of action centimetres to metres off.
+    if w.rank < 6 {
+        return Ok(out);
+    }
     // r_d is relative to the frame origin (world-aligned): shift to world coordinates.
     let Some(rel) = line_of_action(&w.force, &w.moment) else {
         return Ok(out);
