@@ -577,6 +577,39 @@ def test_torque_tube_reference_band(lwr):
     assert np.allclose(mu, centre[-1], atol=1e-12)
 
 
+def test_torque_tube_time_must_advance_within_a_run(lwr):
+    """Every run's time must advance, as for every monitor: a later run's sample that went
+    back used to widen the band at the wrong point (the search only ran forward), and step()
+    took any time. The nearest point is found by a binary search, so a jump costs nothing."""
+    n = lwr.dof
+    tube = cs.TorqueTube(lwr, 1e-3, capacity=10, torque="joint")
+    for k in range(5):
+        tube.record(np.full(n, float(k)), t=1e-3 * k)
+    tube.finish_run()
+    tube.start_run()
+    tube.record(np.zeros(n), t=0.0)
+    tube.record(np.full(n, 4.0), t=4e-3)
+    with pytest.raises(ValueError):
+        tube.record(np.full(n, -50.0), t=1e-3)  # back in time: refused, band untouched
+    tube.finish_run()
+    tube.start_run()
+    tube.step(np.zeros(n), t=0.0)
+    for k in range(5):  # no sample widened the band: half width 0 everywhere
+        tube.step(np.full(n, float(k)), t=1e-3 * k + 1e-4 if k else 1e-5)
+        assert np.array_equal(tube.half_width, np.zeros(n)), k
+    with pytest.raises(ValueError):
+        tube.step(np.zeros(n), t=1e-3)
+    # A later run's sample widens the point nearest in time, whatever the jump.
+    tube.start_run()
+    tube.record(np.full(n, 2.0), t=0.0)
+    tube.record(np.full(n, 7.0), t=3.1e-3)  # nearest: the point at 3 ms (tau = 3)
+    tube.finish_run()
+    tube.start_run()
+    tube.step(np.zeros(n), t=0.0)
+    tube.step(np.full(n, 5.0), t=3e-3)
+    assert np.allclose(tube.half_width, 2.0, rtol=0, atol=1e-12)
+
+
 def test_torque_tube_memory_grows_as_it_records(lwr):
     """The tube's storage (1 kB a point: 64 joints' band) grows towards the capacity as a
     first run records, so the largest capacity costs nothing up front; past the first storage
@@ -973,3 +1006,47 @@ def test_planar_robot_observer_smoke():
     assert r.shape == (50, n)
     k = np.arange(50)[:, None]
     assert np.allclose(r, (1 - np.exp(-0.1 * k)) * tau_ext, atol=1e-12)
+
+
+def test_direct_estimation_first_samples_are_not_a_false_torque(lwr):
+    """Differentiated, the direct estimation knows no acceleration at its first sample: it
+    gives zero there (it gave -M qdd, several N m for an arm already accelerating), and its
+    filter starts at the first difference (it started at zero and decayed over 8 ms). An arm
+    at constant acceleration with the model's own torque is estimated at zero throughout."""
+    n = lwr.dof
+    dt = 1e-3
+    t = dt * np.arange(40)
+    qdd = np.array([2.0, 2.0, 1.0, 1.0, 0.0, 0.0, 0.0])[:n]
+    q0 = np.array([0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0])[:n]
+    qd0 = np.full(n, 0.3)
+    q = q0 + np.outer(t, qd0) + 0.5 * np.outer(t**2, qdd)
+    qd = qd0 + np.outer(t, qdd)
+    tau = np.array([lwr.rnea(q[k], qd[k], qdd) for k in range(len(t))])
+    for cutoff in [0.0, 20.0]:
+        est = cs.DirectEstimation(lwr, dt, torque="joint", cutoff_hz=cutoff)
+        mu = est.run(q, qd, tau, t=t)
+        assert np.array_equal(mu[0], np.zeros(n)), cutoff
+        assert np.abs(mu).max() < 1e-9, (cutoff, np.abs(mu).max())
+        est.reset()
+        assert np.array_equal(est.run(q, qd, tau, t=t), mu), "reset starts over"
+
+
+def test_monitors_refuse_steps_too_short_to_divide_by_and_absurd_gains(lwr):
+    """A step below 1 ns is refused as not advancing (a subnormal one made 1/dt infinite and
+    the residual nan for good), and a gain above 1e9 1/s is refused (1e306 overflowed the
+    velocity observer to nan)."""
+    n = lwr.dof
+    q, qd, tau = np.zeros(n), np.zeros(n), np.array(lwr.gravity(np.zeros(n)))
+    for make in [lambda: cs.MomentumObserver(lwr, 25.0, 1e-3), lambda: cs.VelocityObserver(lwr, 25.0, 1e-3)]:
+        obs = make()
+        obs.step(q, qd, tau, t=0.0)
+        for bad in [1e-309, 5e-10]:
+            with pytest.raises(ValueError):
+                obs.step(q, qd, tau, t=bad)
+        r = obs.step(q, qd, tau, t=1e-3)
+        assert np.all(np.isfinite(r)), r
+    for gain in [1e10, 1e306]:
+        for cls in [cs.MomentumObserver, cs.VelocityObserver]:
+            with pytest.raises(ValueError, match="gain"):
+                cls(lwr, gain, 1e-3)
+    cs.MomentumObserver(lwr, 1e9, 1e-3)  # the largest gain is taken

@@ -21,7 +21,8 @@ pub enum Acceleration {
 
 /// Direct estimation (31): `tau_ext^ = M(q) qdd + C(q, qd) qd + g(q) - tau`, algebraic, from
 /// a measured or numerically differentiated acceleration. Reads `q`, `qd`, (`qdd`), the driving
-/// torque and `tau_f`.
+/// torque and `tau_f`. Differentiated, the first sample gives zero (no acceleration is known
+/// yet) and the filter starts at the first difference.
 #[derive(Clone, Debug)]
 pub struct DirectEstimation<const N: usize> {
     torque: TorqueSource,
@@ -30,6 +31,8 @@ pub struct DirectEstimation<const N: usize> {
     qdd: JointVector<N>,
     t_prev: f64,
     initialized: bool,
+    /// The acceleration filter holds a difference.
+    differenced: bool,
     out: JointVector<N>,
 }
 
@@ -51,6 +54,7 @@ impl<const N: usize> DirectEstimation<N> {
             qdd: z,
             t_prev: 0.0,
             initialized: false,
+            differenced: false,
             out: z,
         })
     }
@@ -58,6 +62,7 @@ impl<const N: usize> DirectEstimation<N> {
     /// Forgets the state.
     pub fn reset(&mut self) {
         self.initialized = false;
+        self.differenced = false;
         self.qdd = JointVector::zeros();
     }
 
@@ -81,7 +86,10 @@ impl<const N: usize> DirectEstimation<N> {
             Acceleration::Measured => s.qdd,
             Acceleration::Differentiated { cutoff_hz } => {
                 if self.initialized {
-                    let a = if cutoff_hz > 0.0 {
+                    // The filter starts at the first difference, not at zero.
+                    let a = if !self.differenced {
+                        0.0
+                    } else if cutoff_hz > 0.0 {
                         ComplexField::exp(-core::f64::consts::TAU * cutoff_hz * dt)
                     } else {
                         0.0
@@ -90,13 +98,20 @@ impl<const N: usize> DirectEstimation<N> {
                         let raw = (s.qd[i] - self.qd_prev[i]) / dt;
                         self.qdd[i] = a * self.qdd[i] + (1.0 - a) * raw;
                     }
+                    self.differenced = true;
                 }
                 self.qdd
             }
         };
-        let tau_model = rnea(model, ws, &s.q, &s.qd, &qdd);
-        for i in 0..n {
-            self.out[i] = tau_model[i] - s.driving_torque(self.torque, i);
+        if !self.initialized && matches!(self.acceleration, Acceleration::Differentiated { .. }) {
+            // No acceleration is known at the first sample: no estimate, rather than the
+            // model torque of qdd = 0 (-M qdd off for an arm already accelerating).
+            self.out = JointVector::zeros();
+        } else {
+            let tau_model = rnea(model, ws, &s.q, &s.qd, &qdd);
+            for i in 0..n {
+                self.out[i] = tau_model[i] - s.driving_torque(self.torque, i);
+            }
         }
         self.qd_prev = s.qd;
         self.t_prev = s.t;

@@ -238,26 +238,37 @@ pub(crate) fn link_fields(source: TorqueSource) -> Fields {
     }
 }
 
-/// Checks a per-joint gain vector: finite and > 0 on the first `n` joints.
+/// The largest observer gain \[1/s\]: a time constant of 1 ns, far beyond any sample rate;
+/// a larger one (1e306, say) overflows the velocity observer's `K^1/2 M^-1 K^1/2`.
+pub const MAX_GAIN: f64 = 1e9;
+
+/// The shortest time step a monitor takes \[s\]: samples closer than 1 ns do not advance
+/// (the observers divide by the step; below 5.6e-309 s its inverse is infinite, and one such
+/// sample would turn their state into nan for good).
+pub const MIN_TIME_STEP: f64 = 1e-9;
+
+/// Checks a per-joint gain vector: finite, > 0 and at most [`MAX_GAIN`] on the first `n`
+/// joints.
 pub(crate) fn check_gain<const N: usize>(
     gain: &JointVector<N>,
     n: usize,
 ) -> Result<(), SampleError> {
     for i in 0..n {
-        if !(gain[i].is_finite() && gain[i] > 0.0) {
+        if !(gain[i] > 0.0 && gain[i] <= MAX_GAIN) {
             return Err(SampleError::BadParameter {
-                what: "gain must be finite and > 0 on every joint",
+                what: "gain must be > 0 and at most 1e9 1/s on every joint",
             });
         }
     }
     Ok(())
 }
 
-/// Time step from the previous accepted sample; refuses non-advancing time.
+/// Time step from the previous accepted sample; refuses time that does not advance by at
+/// least [`MIN_TIME_STEP`].
 #[inline]
 pub(crate) fn time_step(t_prev: f64, t: f64) -> Result<f64, SampleError> {
     let dt = t - t_prev;
-    if dt > 0.0 && dt.is_finite() {
+    if dt >= MIN_TIME_STEP && dt.is_finite() {
         Ok(dt)
     } else {
         Err(SampleError::BadTime { dt })

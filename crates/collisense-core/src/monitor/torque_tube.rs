@@ -1,7 +1,7 @@
 use crate::error::SampleError;
 use crate::model::{JointVector, Model};
 
-use super::{Fields, JointState, TorqueSource, validate};
+use super::{Fields, JointState, TorqueSource, time_step, validate};
 
 /// One point of a recorded torque tube: time since the start of the trajectory and the
 /// band of torques seen there over the recorded runs.
@@ -38,9 +38,9 @@ pub struct TorqueTube<const N: usize, S> {
     buffer: S,
     len: usize,
     runs: usize,
-    recording_index: usize,
     t0: Option<f64>,
-    cursor: usize,
+    /// The run time of the run's last accepted sample.
+    last_t: Option<f64>,
     mu: JointVector<N>,
     half_width: JointVector<N>,
 }
@@ -54,9 +54,8 @@ impl<const N: usize, S: AsMut<[TubeSample<N>]> + AsRef<[TubeSample<N>]>> TorqueT
             buffer,
             len: 0,
             runs: 0,
-            recording_index: 0,
             t0: None,
-            cursor: 0,
+            last_t: None,
             mu: z,
             half_width: z,
         }
@@ -100,16 +99,54 @@ impl<const N: usize, S: AsMut<[TubeSample<N>]> + AsRef<[TubeSample<N>]>> TorqueT
     /// Starts a run (recording or monitoring): the next sample is the trajectory's start.
     pub fn start_run(&mut self) {
         self.t0 = None;
-        self.cursor = 0;
-        self.recording_index = 0;
+        self.last_t = None;
+    }
+
+    /// The time of a sample at `t` since the run's start, if it comes after the run's last
+    /// sample (time must advance within a run, as for every monitor).
+    fn run_time(&self, t: f64) -> Result<f64, SampleError> {
+        let t = t - self.t0.unwrap_or(t);
+        if let Some(last) = self.last_t {
+            time_step(last, t)?;
+        }
+        Ok(t)
+    }
+
+    /// Takes a sample at `t` of run time `run_t` as the run's last.
+    fn accept(&mut self, t: f64, run_t: f64) {
+        self.t0.get_or_insert(t);
+        self.last_t = Some(run_t);
+    }
+
+    /// The recorded points.
+    fn points(&self) -> &[TubeSample<N>] {
+        self.buffer.as_ref().get(..self.len).unwrap_or(&[])
+    }
+
+    /// The last point at or before `t` (the first if none): where the segment holding `t`
+    /// starts. A binary search: at most log2 of the capacity steps, however far time jumps.
+    fn segment(&self, t: f64) -> usize {
+        self.points()
+            .partition_point(|p| p.t <= t)
+            .saturating_sub(1)
+    }
+
+    /// The point nearest to `t` (the later one of two as near).
+    fn nearest(&self, t: f64) -> usize {
+        let k = self.segment(t);
+        let buf = self.points();
+        match (buf.get(k), buf.get(k + 1)) {
+            (Some(a), Some(b)) if (b.t - t).abs() <= (a.t - t).abs() => k + 1,
+            _ => k,
+        }
     }
 
     /// Records one sample of a reference run. The first run appends points; later runs widen
-    /// the band at the nearest recorded time. Refused when the buffer is full.
+    /// the band at the nearest recorded time. Refused when the buffer is full, or when time
+    /// does not advance within the run.
     pub fn record(&mut self, model: &Model<N>, s: &JointState<N>) -> Result<(), SampleError> {
         validate(model, s, self.fields())?;
-        let t0 = *self.t0.get_or_insert(s.t);
-        let t = s.t - t0;
+        let t = self.run_time(s.t)?;
         let n = model.dof();
         if self.runs == 0 {
             let cap = self.buffer.as_ref().len();
@@ -141,8 +178,7 @@ impl<const N: usize, S: AsMut<[TubeSample<N>]> + AsRef<[TubeSample<N>]>> TorqueT
                     what: "torque tube is empty",
                 });
             }
-            let k = self.nearest(t, self.recording_index);
-            self.recording_index = k;
+            let k = self.nearest(t);
             let torque = self.torque;
             let p = &mut self.buffer.as_mut()[k];
             for i in 0..n {
@@ -151,6 +187,7 @@ impl<const N: usize, S: AsMut<[TubeSample<N>]> + AsRef<[TubeSample<N>]>> TorqueT
                 p.upper[i] = p.upper[i].max(tau);
             }
         }
+        self.accept(s.t, t);
         Ok(())
     }
 
@@ -168,7 +205,8 @@ impl<const N: usize, S: AsMut<[TubeSample<N>]> + AsRef<[TubeSample<N>]>> TorqueT
     }
 
     /// Monitors one sample of a run: `mu = tau_ref(t) - tau`, the band's centre linearly
-    /// interpolated at the time since the run's start (held past the ends).
+    /// interpolated at the time since the run's start (held past the ends). Time must advance
+    /// within the run.
     pub fn step(
         &mut self,
         model: &Model<N>,
@@ -180,18 +218,10 @@ impl<const N: usize, S: AsMut<[TubeSample<N>]> + AsRef<[TubeSample<N>]>> TorqueT
                 what: "torque tube has no recorded run",
             });
         }
-        let t0 = *self.t0.get_or_insert(s.t);
-        let t = s.t - t0;
+        let t = self.run_time(s.t)?;
+        let k = self.segment(t);
+        self.accept(s.t, t);
         let buf = self.buffer.as_ref();
-        // Advance the cursor to the segment [k, k+1] that holds t.
-        let mut k = self.cursor.min(self.len - 1);
-        while k + 1 < self.len && buf[k + 1].t <= t {
-            k += 1;
-        }
-        while k > 0 && buf[k].t > t {
-            k -= 1;
-        }
-        self.cursor = k;
         let a = &buf[k];
         let (b, w) = if k + 1 < self.len && t > a.t {
             let b = &buf[k + 1];
@@ -206,15 +236,6 @@ impl<const N: usize, S: AsMut<[TubeSample<N>]> + AsRef<[TubeSample<N>]>> TorqueT
             self.half_width[i] = 0.5 * (hi - lo);
         }
         Ok(&self.mu)
-    }
-
-    fn nearest(&self, t: f64, start: usize) -> usize {
-        let buf = self.buffer.as_ref();
-        let mut k = start.min(self.len - 1);
-        while k + 1 < self.len && (buf[k + 1].t - t).abs() <= (buf[k].t - t).abs() {
-            k += 1;
-        }
-        k
     }
 
     fn fields(&self) -> Fields {
