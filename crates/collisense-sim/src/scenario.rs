@@ -1492,8 +1492,24 @@ impl<const N: usize> Runner<N> {
     pub fn run(
         &mut self,
         mut on_sample: impl FnMut(&RunSample<N>),
-        mut progress: impl FnMut(usize, usize),
+        progress: impl FnMut(usize, usize),
     ) {
+        self.run_while(
+            |s| {
+                on_sample(s);
+                true
+            },
+            progress,
+        );
+    }
+
+    /// [`Runner::run`] until `on_sample` returns false (an interrupt, say): the simulation
+    /// stops at that sample. Returns the number of samples played.
+    pub fn run_while(
+        &mut self,
+        mut on_sample: impl FnMut(&RunSample<N>) -> bool,
+        mut progress: impl FnMut(usize, usize),
+    ) -> usize {
         let total = self.samples();
         let h = self.sample_period / self.substeps as f64;
         let mut tau_m = JointVector::<N>::zeros();
@@ -1582,7 +1598,7 @@ impl<const N: usize> Runner<N> {
                     &self.trajectory.sample(t),
                 );
             }
-            on_sample(&RunSample {
+            let go_on = on_sample(&RunSample {
                 measured,
                 truth: Truth {
                     state: x,
@@ -1593,6 +1609,9 @@ impl<const N: usize> Runner<N> {
                 outputs: outputs.clone(),
             });
             progress(k, total);
+            if !go_on {
+                return k + 1;
+            }
             if k + 1 == total {
                 break;
             }
@@ -1611,6 +1630,7 @@ impl<const N: usize> Runner<N> {
                 self.sensors.advance(h, &x, &tau_j);
             }
         }
+        total
     }
 
     /// Plays the scenario and keeps every sample.
