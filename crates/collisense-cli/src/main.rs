@@ -324,14 +324,25 @@ fn profile_for(urdf: &Path, given: Option<&Path>) -> Option<PathBuf> {
         .or_else(|| Some(Robot::<N>::profile_path_for(urdf)).filter(|p| p.exists()))
 }
 
-/// Plays a runner, recording every stream; stops early (the file still finished) on a signal.
+/// What [`play`] played.
+struct Played {
+    /// The samples, if asked to keep them.
+    samples: Vec<RunSample<N>>,
+    /// Stopped by SIGINT / SIGTERM before the end.
+    interrupted: bool,
+    /// The time of the last sample played [s].
+    simulated_s: f64,
+}
+
+/// Plays a runner, recording every stream; on a signal the simulation stops at the next
+/// sample (the file is still finished).
 fn play(
     ui: &Ui,
     runner: &mut Runner<N>,
     rec: Option<&mut Recorder<std::io::BufWriter<std::fs::File>>>,
     keep: bool,
     what: &str,
-) -> Result<(Vec<RunSample<N>>, bool), Failure> {
+) -> Result<Played, Failure> {
     let stop = stop_flag();
     let bar = ui.bar(runner.samples(), what);
     let mut kept = Vec::new();
@@ -342,15 +353,14 @@ fn play(
     let n = robot.model.dof();
     let mut rec = rec;
     let mut latched = vec![false; names.len()];
-    runner.run(
+    let mut last_t = 0.0;
+    runner.run_while(
         |s| {
-            if stopped || error.is_some() {
-                return;
-            }
             if stop.load(Ordering::Relaxed) {
                 stopped = true;
-                return;
+                return false;
             }
+            last_t = s.measured.t;
             if let Some(r) = rec.as_deref_mut() {
                 let t = s.measured.t;
                 let mut res = r.joint_state(&record::joint_state(&s.measured, n));
@@ -381,11 +391,13 @@ fn play(
                 }
                 if let Err(e) = res {
                     error = Some(e.to_string());
+                    return false;
                 }
             }
             if keep {
                 kept.push(s.clone());
             }
+            true
         },
         |k, _| {
             if k % 200 == 0 {
@@ -397,7 +409,30 @@ fn play(
     if let Some(e) = error {
         return Err(runtime(e));
     }
-    Ok((kept, stopped))
+    Ok(Played {
+        samples: kept,
+        interrupted: stopped,
+        simulated_s: last_t,
+    })
+}
+
+/// The exit status of a run stopped by SIGINT / SIGTERM (128 + SIGINT).
+const INTERRUPTED: u8 = 130;
+
+/// Refuses an output that is one of the inputs: it would be truncated before it is read.
+fn distinct_output(out: &Path, inputs: &[&Path]) -> Result<(), Failure> {
+    let Ok(o) = out.canonicalize() else {
+        return Ok(()); // not there yet: no input is it
+    };
+    for i in inputs {
+        if i.canonicalize().is_ok_and(|i| i == o) {
+            return Err(usage(format!(
+                "{}: the output is also an input; write it elsewhere",
+                out.display()
+            )));
+        }
+    }
+    Ok(())
 }
 
 fn simulate(
@@ -420,22 +455,27 @@ fn simulate(
         robot: scenario_robot_source(scenario, &sc),
         joint_state_encoding: joint_states.encoding(),
     };
+    if Path::new(scenario).exists() {
+        distinct_output(out, &[Path::new(scenario)])?;
+    }
     let mut rec = Recorder::create(out, &robot.joint_names, &options)?;
     let t0 = Instant::now();
-    let (_, stopped) = play(ui, &mut runner, Some(&mut rec), false, &sc.name)?;
+    let played = play(ui, &mut runner, Some(&mut rec), false, &sc.name)?;
     rec.finish()?;
     let wall = t0.elapsed().as_secs_f64();
-    let simulated = if stopped { f64::NAN } else { sc.duration };
+    let (stopped, simulated) = (played.interrupted, played.simulated_s);
     ui.say(&format!(
-        "{}: {:.2} s simulated in {wall:.2} s ({:.0}x real time) -> {}{}",
+        "{}: {simulated:.2} s simulated in {wall:.2} s ({:.0}x real time) -> {}{}",
         sc.name,
-        sc.duration,
-        sc.duration / wall,
+        simulated / wall,
         out.display(),
         if stopped {
-            " (interrupted, file finished)"
+            format!(
+                " (interrupted: the first {simulated:.3} of {} s, file finished)",
+                sc.duration
+            )
         } else {
-            ""
+            String::new()
         }
     ));
     Ok(
@@ -505,9 +545,10 @@ fn replay_robot(
     Ok(r)
 }
 
-/// Runs `monitors` over every joint state of `states` as they are decoded; calls `each` with
-/// every output (sample index, the joint state, monitor index, output), which returns whether
-/// to go on. Returns how many samples the monitors refused.
+/// Runs `monitors` over every joint state of `states` as they are decoded; calls `each` for
+/// every monitor and sample (sample index, the joint state, monitor index, its output or
+/// `None` if it refused the sample), which returns whether to go on. Returns how many samples
+/// some monitor refused.
 fn replay_into(
     robot: &Robot<N>,
     states: collisense_log::JointStateStream,
@@ -517,7 +558,7 @@ fn replay_into(
         usize,
         &collisense_log::JointStateMsg,
         usize,
-        &collisense_model::monitors::MonitorOutput<N>,
+        Option<&collisense_model::monitors::MonitorOutput<N>>,
     ) -> bool,
 ) -> Result<usize, Failure> {
     let n = robot.model.dof();
@@ -527,12 +568,17 @@ fn replay_into(
     states.for_each(|k, m| {
         let s = record::from_message(m, n);
         let mut go_on = true;
+        let mut any_refused = false;
         for (i, mon) in monitors.iter_mut().enumerate() {
             match mon.step(robot, &mut ws, &s, &surfaces) {
-                Ok(o) => go_on &= each(k, m, i, &o),
-                Err(_) => refused += 1,
+                Ok(o) => go_on &= each(k, m, i, Some(&o)),
+                Err(_) => {
+                    any_refused = true;
+                    go_on &= each(k, m, i, None);
+                }
             }
         }
+        refused += usize::from(any_refused);
         if k % 1000 == 0 {
             bar.set_position(k as u64);
         }
@@ -567,8 +613,21 @@ fn replay(
     let mut cfg = monitors_config(monitors)?;
     if let Some(t) = thresholds {
         let cal = calibration_file(t)?;
+        let mut applied = false;
         for m in &mut cfg.monitor {
-            cal.apply(&m.label(), m, robot.model.dof(), &t.display().to_string())?;
+            applied |= cal.apply(&m.label(), m, robot.model.dof(), &t.display().to_string())?;
+        }
+        if !applied && !cfg.monitor.is_empty() {
+            return Err(usage(format!(
+                "{}: no thresholds for any monitor of {} (it has: {})",
+                t.display(),
+                monitors.display(),
+                cal.thresholds
+                    .keys()
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
         }
     }
     let mut mons = collisense_model::monitors::monitors_from_file(
@@ -577,6 +636,12 @@ fn replay(
         &monitors.display().to_string(),
     )?;
     let names: Vec<String> = mons.iter().map(|m| m.name.clone()).collect();
+    let detecting: Vec<bool> = mons.iter().map(|m| m.thresholds().is_some()).collect();
+    if let Some(o) = out {
+        let mut inputs = vec![input, monitors];
+        inputs.extend(thresholds);
+        distinct_output(o, &inputs)?;
+    }
     let mut writer = match out {
         Some(o) => Some(Recorder::create(
             o,
@@ -598,22 +663,26 @@ fn replay(
         names.iter().map(|n| (n.clone(), None)).collect();
     let mut error = None;
     let refused = replay_into(&robot, states, &mut mons, &bar, |_, m, i, o| {
-        if let Some(d) = o.detection {
-            let e = detections.entry(names[i].clone()).or_insert(None);
-            if d.collision && e.is_none() {
-                *e = d.collision_time;
-            }
-        }
+        // Every joint state goes to the output, with the outputs of the monitors that took it.
         if let Some(w) = writer.as_mut() {
             let mut res = Ok(());
             if i == 0 {
                 res = w.joint_state(m);
             }
-            if res.is_ok() {
+            if let (true, Some(o)) = (res.is_ok(), o) {
                 res = w.monitor(&names[i], &record::monitor(m.time(), o, &robot));
             }
             if let Err(e) = res {
                 error.get_or_insert(e.to_string());
+            }
+        }
+        let Some(o) = o else {
+            return error.is_none();
+        };
+        if let Some(d) = o.detection {
+            let e = detections.entry(names[i].clone()).or_insert(None);
+            if d.collision && e.is_none() {
+                *e = d.collision_time;
             }
         }
         error.is_none()
@@ -642,13 +711,19 @@ fn replay(
         std::thread::available_parallelism().map_or(1, |n| n.get()),
         if refused > 0 { format!(", {refused} samples refused") } else { String::new() }
     ));
-    for (n, t) in &detections {
-        ui.say(&format!(
-            "  {n:<28} {}",
-            t.map_or("no collision".to_owned(), |t| format!(
-                "collision at {t:.3} s"
-            ))
-        ));
+    if rec.truncated {
+        eprintln!(
+            "collisense: warning: {} is cut short (not finished); replayed what it holds",
+            input.display()
+        );
+    }
+    for (i, n) in names.iter().enumerate() {
+        let verdict = match detections.get(n).copied().flatten() {
+            Some(t) => format!("collision at {t:.3} s"),
+            None if detecting[i] => "no collision".to_owned(),
+            None => "detection off (no thresholds)".to_owned(),
+        };
+        ui.say(&format!("  {n:<28} {verdict}"));
     }
     Ok(
         serde_json::json!({"samples": samples, "monitors": names, "setup_s": setup_s, "wall_s": wall, "samples_per_s": rate, "refused": refused, "detections": detections, "truncated": rec.truncated}),
@@ -744,6 +819,9 @@ fn fit_friction(
         let bar = ui.bar(states.len, "fit friction");
         let mut start: Option<f64> = None;
         replay_into(&robot, states, &mut mons, &bar, |_, msg, i, o| {
+            let Some(o) = o else {
+                return true;
+            };
             let s = record::from_message(msg, n);
             let t0 = *start.get_or_insert(s.t);
             if let Some((_, f)) = fits.get_mut(&names[i]) {
@@ -792,6 +870,9 @@ fn calibrate(
             "--margin must be finite and >= 0, got {margin}"
         )));
     }
+    let mut all_inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+    all_inputs.extend(monitors);
+    distinct_output(out, &all_inputs)?;
     let fitted = match (friction, monitors) {
         (false, _) => BTreeMap::new(),
         (true, None) => {
@@ -803,10 +884,36 @@ fn calibrate(
     };
     let mut max: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     let mut samples = 0usize;
+    // One robot's thresholds: every recording must have the first one's joints.
+    let mut joints: Option<(Vec<String>, PathBuf)> = None;
+    let mut same_robot = |names: &[String], input: &Path| -> Result<(), Failure> {
+        match &joints {
+            Some((first, at)) if first.as_slice() != names => Err(usage(format!(
+                "{}: joints {names:?} are not those of {} ({first:?}): calibrate one robot at a time",
+                input.display(),
+                at.display()
+            ))),
+            Some(_) => Ok(()),
+            None => {
+                joints = Some((names.to_vec(), input.to_path_buf()));
+                Ok(())
+            }
+        }
+    };
+    let cut_short = |truncated: bool, input: &Path| {
+        if truncated {
+            eprintln!(
+                "collisense: warning: {} is cut short (not finished); calibrating on what it holds",
+                input.display()
+            );
+        }
+    };
     for input in inputs {
         match monitors {
             None => {
                 let rec = collisense_log::read(input)?;
+                same_robot(&rec.joint_names, input)?;
+                cut_short(rec.truncated, input);
                 if rec.monitors.is_empty() {
                     return Err(usage(format!(
                         "{}: no monitor channels; give --monitors to replay",
@@ -833,9 +940,14 @@ fn calibrate(
                         m.friction_correction = Some(f.clone());
                     }
                 })?;
+                same_robot(&robot.joint_names, input)?;
+                cut_short(states.info.truncated, input);
                 let n = robot.model.dof();
                 let bar = ui.bar(states.len, "calibrate");
                 replay_into(&robot, states, &mut mons, &bar, |_, _, i, o| {
+                    let Some(o) = o else {
+                        return true;
+                    };
                     let dims = if o.scalar { 1 } else { n };
                     let m = max
                         .entry(names[i].clone())
@@ -995,7 +1107,14 @@ fn demo(ui: &Ui, out: &Path) -> Result<serde_json::Value, Failure> {
     let mut free = sc.clone();
     free.obstacles.clear();
     let mut runner = Runner::new(&free, robot.clone(), &file)?;
-    let (calib, _) = play(ui, &mut runner, None, true, "calibration run")?;
+    let played = play(ui, &mut runner, None, true, "calibration run")?;
+    if played.interrupted {
+        return Err(Failure {
+            code: INTERRUPTED,
+            message: "demo interrupted during the calibration run: nothing written".into(),
+        });
+    }
+    let calib = played.samples;
     let n = robot.model.dof();
     for (i, m) in sc.monitor.iter_mut().enumerate() {
         let dims = if matches!(
@@ -1035,8 +1154,19 @@ fn demo(ui: &Ui, out: &Path) -> Result<serde_json::Value, Failure> {
         },
     )?;
     let t0 = Instant::now();
-    let (s, _) = play(ui, &mut runner, Some(&mut rec), true, "collision run")?;
+    let played = play(ui, &mut runner, Some(&mut rec), true, "collision run")?;
     rec.finish()?;
+    if played.interrupted {
+        return Err(Failure {
+            code: INTERRUPTED,
+            message: format!(
+                "demo interrupted: {} holds the first {:.3} s of the collision run; no table or plot",
+                mcap.display(),
+                played.simulated_s
+            ),
+        });
+    }
+    let s = played.samples;
     let wall = t0.elapsed().as_secs_f64();
     let first_contact = s
         .iter()

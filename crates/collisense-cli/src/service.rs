@@ -328,6 +328,13 @@ pub fn latency(
         table.join("\n")
     );
     ui.say(&text);
+    if stop.load(Ordering::Relaxed) {
+        // The runs cut short measured nothing worth a report: keep the one there.
+        return Err(Failure {
+            code: crate::INTERRUPTED,
+            message: "latency interrupted: no report written".into(),
+        });
+    }
     if let Some(dir) = out {
         std::fs::create_dir_all(dir).map_err(|e| runtime(format!("{}: {e}", dir.display())))?;
         write_report(dir, &cfg, &text, &echo_rtt, &mon_rtt, rate)?;

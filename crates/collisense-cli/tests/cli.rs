@@ -266,8 +266,9 @@ fn bad_input_exits_2_with_one_line() {
     assert_eq!(out.status.code(), Some(2));
 }
 
-/// Starts a long recording, signals it after `after`, and reads what is left.
-fn killed(signal: &str, after: Duration) -> (collisense_log::Recording, f64) {
+/// Starts a long recording, signals it after `after`, and reads what is left; with how long
+/// it ran and how long it took to exit once signalled.
+fn killed(signal: &str, after: Duration) -> (collisense_log::Recording, f64, f64) {
     let dir = tempfile::tempdir().expect("tmp");
     let sc = scenario_with(dir.path(), 600.0);
     let out = dir.path().join("long.mcap");
@@ -287,26 +288,35 @@ fn killed(signal: &str, after: Duration) -> (collisense_log::Recording, f64) {
         .status()
         .expect("kill");
     assert!(status.success());
+    let signalled = Instant::now();
     let _ = child.wait();
+    let exit_s = signalled.elapsed().as_secs_f64();
     let ran = t0.elapsed().as_secs_f64();
     let rec = collisense_log::read(&out).unwrap_or_else(|e| panic!("{signal}: {e}"));
     // Keep the directory alive until read.
     drop(dir);
-    (rec, ran)
+    (rec, ran, exit_s)
 }
 
 #[test]
 fn a_recording_survives_sigint_sigterm_and_sigkill() {
     for sig in ["INT", "TERM"] {
-        let (rec, _) = killed(sig, Duration::from_millis(2500));
+        let (rec, _, exit_s) = killed(sig, Duration::from_millis(2500));
         assert!(!rec.truncated, "SIG{sig}: the file is finished");
+        // The simulation itself stops (it used to run on to the end of its 600 s, some 15 s
+        // of computing, with nothing recorded): a few samples and the file's end.
+        println!("SIG{sig}: exited {exit_s:.2} s after the signal");
+        assert!(
+            exit_s < 5.0,
+            "SIG{sig}: still running {exit_s} s after the signal"
+        );
         assert!(
             rec.joint_states.len() > 1000,
             "SIG{sig}: {} samples",
             rec.joint_states.len()
         );
     }
-    let (rec, ran) = killed("KILL", Duration::from_millis(3500));
+    let (rec, ran, _) = killed("KILL", Duration::from_millis(3500));
     assert!(rec.truncated, "SIGKILL leaves an unfinished file");
     // Chunks are finished at least every second: at least ran - 1 s of output survives. The
     // simulation runs at about 40x real time, so even 10x makes this a low bar.
@@ -459,4 +469,153 @@ fn calibrate_fits_the_link_friction_and_replay_applies_it() {
         .expect("run");
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--friction needs --monitors"));
+}
+
+/// What review found `replay` and `calibrate` losing: an `--out` that is the input (it was
+/// truncated before it was read, then removed), the joint states a monitor refused (missing
+/// from `replay --out`, and counted once per monitor), an energy observer's one calibrated
+/// threshold (refused by `replay --thresholds` as one entry for seven joints), a calibration
+/// file for none of the monitors (ignored), and empty or ambiguous monitor files.
+#[test]
+fn replay_and_calibrate_keep_their_inputs_and_every_sample() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let d = dir.path();
+    let sc = scenario_with(d, 0.5);
+    let rec = d.join("run.mcap");
+    let o = bin()
+        .args(["--quiet", "simulate", "--scenario"])
+        .arg(&sc)
+        .arg("--out")
+        .arg(&rec)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let monitors = d.join("monitors.toml");
+    std::fs::write(&monitors, MONITORS).expect("write");
+    let run = |args: &[&std::ffi::OsStr]| bin().args(args).output().expect("run");
+    let os = |p: &Path| p.as_os_str().to_owned();
+    let before = collisense_log::read(&rec).expect("recording");
+    // 1. --out naming the input: refused, the input intact.
+    let o = run(&[
+        "replay".as_ref(),
+        &os(&rec),
+        "--monitors".as_ref(),
+        &os(&monitors),
+        "--out".as_ref(),
+        &os(&rec),
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("the output is also an input"), "{e}");
+    let after = collisense_log::read(&rec).expect("the input is still there");
+    assert_eq!(after.joint_states.len(), before.joint_states.len());
+    // 2. Ten joint states out of the joint range: refused by both monitors, yet all in --out.
+    let bad = d.join("bad.mcap");
+    let mut w = collisense_log::Recorder::create(
+        &bad,
+        &before.joint_names,
+        &collisense_log::RecordOptions {
+            robot: before.robot.clone(),
+            ..Default::default()
+        },
+    )
+    .expect("create");
+    for (k, m) in before.joint_states.iter().enumerate() {
+        let mut m = m.clone();
+        if (100..110).contains(&k) {
+            m.q[0] = 10.0;
+        }
+        w.joint_state(&m).expect("write");
+    }
+    w.finish().expect("finish");
+    let out = d.join("replayed.mcap");
+    let o = run(&[
+        "--json".as_ref(),
+        "replay".as_ref(),
+        &os(&bad),
+        "--monitors".as_ref(),
+        &os(&monitors),
+        "--out".as_ref(),
+        &os(&out),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(v["refused"], 10, "{v}");
+    let replayed = collisense_log::read(&out).expect("replayed");
+    assert_eq!(replayed.joint_states.len(), before.joint_states.len());
+    assert_eq!(
+        replayed.monitors["momentum"].len(),
+        before.joint_states.len() - 10
+    );
+    // 3. Calibrated thresholds, the energy observer's one value among them, replay.
+    let cal = d.join("cal.toml");
+    let o = run(&[
+        "calibrate".as_ref(),
+        &os(&rec),
+        "--monitors".as_ref(),
+        &os(&monitors),
+        "--out".as_ref(),
+        &os(&cal),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        std::fs::read_to_string(&cal)
+            .expect("read")
+            .lines()
+            .any(|l| l.starts_with("energy = [") && !l.contains(',')),
+        "one threshold for the energy observer"
+    );
+    let o = run(&[
+        "replay".as_ref(),
+        &os(&rec),
+        "--monitors".as_ref(),
+        &os(&monitors),
+        "--thresholds".as_ref(),
+        &os(&cal),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // 4. A calibration file for other monitors, an empty monitors file, two of one name.
+    let other = d.join("other.toml");
+    std::fs::write(&other, "[thresholds]\nsomeone = [1.0]\n").expect("write");
+    let empty = d.join("empty.toml");
+    std::fs::write(&empty, "").expect("write");
+    let twice = d.join("twice.toml");
+    std::fs::write(
+        &twice,
+        format!(
+            "{MONITORS}{}",
+            &MONITORS[..MONITORS
+                .find("[[monitor]]\nname = \"energy\"")
+                .expect("energy")]
+        ),
+    )
+    .expect("write");
+    let cases: [(Vec<std::ffi::OsString>, &str); 3] = [
+        (
+            vec![
+                "--monitors".into(),
+                os(&monitors),
+                "--thresholds".into(),
+                os(&other),
+            ],
+            "no thresholds for any monitor",
+        ),
+        (
+            vec!["--monitors".into(), os(&empty)],
+            "no [[monitor]] table",
+        ),
+        (
+            vec!["--monitors".into(), os(&twice)],
+            "a second monitor named \"momentum\"",
+        ),
+    ];
+    for (extra, needle) in cases {
+        let mut args: Vec<std::ffi::OsString> = vec!["replay".into(), os(&rec)];
+        args.extend(extra);
+        let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+        let o = run(&args);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{needle}: {e}");
+        assert!(e.contains(needle), "{needle}: {e}");
+    }
 }

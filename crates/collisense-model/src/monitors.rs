@@ -240,7 +240,16 @@ impl CalibrationFile {
         }
         match self.thresholds.get(name) {
             Some(v) => {
-                let v = PerJoint::List(v.clone());
+                // An energy observer's signal is one number: `calibrate` writes its one
+                // threshold, which stands for every joint.
+                let scalar = matches!(
+                    m.method,
+                    Method::EnergyObserver | Method::EnergyObserverTotal
+                );
+                let v = match v[..] {
+                    [x] if scalar => PerJoint::Scalar(x),
+                    _ => PerJoint::List(v.clone()),
+                };
                 per_joint("[thresholds]".into(), &toml_key(name), &v)?;
                 m.thresholds = Some(ThresholdSpec::Values(v));
                 Ok(true)
@@ -679,6 +688,22 @@ pub fn monitors_from_file<const N: usize>(
     f: &MonitorsFile,
     file: &str,
 ) -> Result<Vec<Monitor<N>>, LoadError> {
+    if f.monitor.is_empty() {
+        return Err(LoadError::new(file, None, "", "no [[monitor]] table"));
+    }
+    // Outputs, recordings and calibration files are keyed by name: two of one name would
+    // overwrite each other.
+    for (i, c) in f.monitor.iter().enumerate() {
+        let name = c.label();
+        if f.monitor[..i].iter().any(|d| d.label() == name) {
+            return Err(LoadError::new(
+                file,
+                None,
+                format!("[[monitor]] #{}", i + 1),
+                format!("a second monitor named \"{name}\" (give each its own `name`)"),
+            ));
+        }
+    }
     f.monitor
         .iter()
         .enumerate()
