@@ -24,6 +24,10 @@ fn load_config(
 ) -> Result<(ServeConfig, String), Failure> {
     let mut cfg = ServeConfig::from_file(path)?;
     if let Some(s) = service {
+        // The same rule as the configuration file's `service`.
+        if s.is_empty() || s.len() > 200 {
+            return Err(usage("--service: 1 to 200 characters"));
+        }
         cfg.service = s.to_owned();
     }
     if let Some(r) = record {

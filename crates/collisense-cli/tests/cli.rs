@@ -264,6 +264,44 @@ fn bad_input_exits_2_with_one_line() {
         .output()
         .expect("run");
     assert_eq!(out.status.code(), Some(2));
+    // Every --only name is checked, before the output directory is made.
+    let figs = dir.path().join("figs");
+    let out = bin()
+        .args(["figures", "--only", "fig10", "--only", "fig99", "--out"])
+        .arg(&figs)
+        .output()
+        .expect("run");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no experiment \"fig99\""));
+    assert!(!figs.exists(), "nothing written");
+    // The service name is checked as the configuration file's is.
+    let out = bin()
+        .args(["serve", "--config"])
+        .arg(repo().join("assets/service/lwr4_demo.toml"))
+        .args(["--service", ""])
+        .output()
+        .expect("run");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--service"));
+    // A built-in scenario's name is the scenario even beside a directory of that name.
+    std::fs::create_dir(dir.path().join("demo")).expect("mkdir");
+    let out = bin()
+        .current_dir(dir.path())
+        .args([
+            "--quiet",
+            "simulate",
+            "--scenario",
+            "demo",
+            "--out",
+            "demo.mcap",
+        ])
+        .output()
+        .expect("run");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// Starts a long recording, signals it after `after`, and reads what is left; with how long
