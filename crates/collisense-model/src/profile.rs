@@ -52,6 +52,31 @@ impl Friction {
     }
 }
 
+/// A friction table as written: every key optional, `[defaults]` fills the gaps key by key.
+#[derive(Clone, Copy, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFriction {
+    coulomb: Option<f64>,
+    viscous: Option<f64>,
+    stribeck_torque: Option<f64>,
+    stribeck_velocity: Option<f64>,
+}
+
+impl RawFriction {
+    /// This table's keys, then `defaults`' (a joint's `viscous` alone keeps the defaults'
+    /// `coulomb`), then zero.
+    fn over(specific: Option<RawFriction>, defaults: Option<RawFriction>) -> Friction {
+        let (s, d) = (specific.unwrap_or_default(), defaults.unwrap_or_default());
+        let pick = |a: Option<f64>, b: Option<f64>| a.or(b).unwrap_or(0.0);
+        Friction {
+            coulomb: pick(s.coulomb, d.coulomb),
+            viscous: pick(s.viscous, d.viscous),
+            stribeck_torque: pick(s.stribeck_torque, d.stribeck_torque),
+            stribeck_velocity: pick(s.stribeck_velocity, d.stribeck_velocity),
+        }
+    }
+}
+
 /// Per-joint parameters as written (every key optional; `[defaults]` fills the gaps).
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -63,8 +88,8 @@ struct RawJoint {
     torque_limit: Option<f64>,
     motor_torque_limit: Option<f64>,
     torque_sensor_range: Option<f64>,
-    motor_friction: Option<Friction>,
-    link_friction: Option<Friction>,
+    motor_friction: Option<RawFriction>,
+    link_friction: Option<RawFriction>,
 }
 
 #[derive(Clone, Debug, Default, Deserialize)]
@@ -275,14 +300,8 @@ impl Profile {
                 torque_limit: pick(specific.torque_limit, d.torque_limit, 0.0),
                 motor_torque_limit: pick(specific.motor_torque_limit, d.motor_torque_limit, 0.0),
                 torque_sensor_range: pick(specific.torque_sensor_range, d.torque_sensor_range, 0.0),
-                motor_friction: specific
-                    .motor_friction
-                    .or(d.motor_friction)
-                    .unwrap_or_default(),
-                link_friction: specific
-                    .link_friction
-                    .or(d.link_friction)
-                    .unwrap_or_default(),
+                motor_friction: RawFriction::over(specific.motor_friction, d.motor_friction),
+                link_friction: RawFriction::over(specific.link_friction, d.link_friction),
             };
             let element = if raw.joints.contains_key(name) {
                 format!("[joints.{name}]")

@@ -23,6 +23,121 @@ fn pos_line(doc: &roxmltree::Document, node: roxmltree::Node) -> u32 {
     doc.text_pos_at(node.range().start).row
 }
 
+/// Attributes that hold three numbers, by element.
+const VECTOR_ATTRIBUTES: [(&str, &str); 5] = [
+    ("origin", "xyz"),
+    ("origin", "rpy"),
+    ("axis", "xyz"),
+    ("box", "size"),
+    ("mesh", "scale"),
+];
+
+/// Attributes that hold one number, by element, and whether it must be >= 0.
+const NUMBER_ATTRIBUTES: [(&str, &str, bool); 15] = [
+    // Its sign is checked with the inertia, naming the link.
+    ("mass", "value", false),
+    ("inertia", "ixx", false),
+    ("inertia", "ixy", false),
+    ("inertia", "ixz", false),
+    ("inertia", "iyy", false),
+    ("inertia", "iyz", false),
+    ("inertia", "izz", false),
+    ("limit", "lower", false),
+    ("limit", "upper", false),
+    ("limit", "effort", true),
+    ("limit", "velocity", true),
+    ("cylinder", "radius", true),
+    ("cylinder", "length", true),
+    ("sphere", "radius", true),
+    ("capsule", "radius", true),
+];
+
+/// Checks every element's numbers where urdf-rs would read them loosely: its vector reader
+/// drops what does not parse (`xyz="0 0 100 mm"` read as 100 m, `rpy="0 0 90 deg"` as 90
+/// rad), and a negative or nan limit became "unlimited". Unexpanded xacro is refused too: its
+/// macros would silently be missing from the robot.
+fn check_attributes(doc: &roxmltree::Document, file: &str) -> Result<(), LoadError> {
+    for node in doc.root_element().descendants().filter(|n| n.is_element()) {
+        let tag = node.tag_name().name();
+        let at = |attr: &str, value: &str, what: &str| {
+            LoadError::new(
+                file,
+                Some(pos_line(doc, node)),
+                format!("<{tag} {attr}=\"{value}\">"),
+                what.to_owned(),
+            )
+        };
+        if node
+            .tag_name()
+            .namespace()
+            .is_some_and(|ns| ns.contains("xacro"))
+        {
+            return Err(LoadError::new(
+                file,
+                Some(pos_line(doc, node)),
+                format!("<xacro:{tag}>"),
+                "unexpanded xacro: run `xacro` on the file first",
+            ));
+        }
+        for a in node.attributes() {
+            if a.value().contains("${") || a.value().contains("$(") {
+                return Err(at(
+                    a.name(),
+                    a.value(),
+                    "unexpanded xacro expression: run `xacro` on the file first",
+                ));
+            }
+        }
+        for (_, attr) in VECTOR_ATTRIBUTES.iter().filter(|(t, _)| *t == tag) {
+            let Some(v) = node.attribute(*attr) else {
+                continue;
+            };
+            let numbers: Vec<Option<f64>> = v.split_whitespace().map(|x| x.parse().ok()).collect();
+            if numbers.len() != 3 || numbers.iter().any(|x| !x.is_some_and(f64::is_finite)) {
+                return Err(at(
+                    attr,
+                    v,
+                    "expected three finite numbers (in m and rad, no units)",
+                ));
+            }
+        }
+        for (_, attr, nonneg) in NUMBER_ATTRIBUTES.iter().filter(|(t, _, _)| *t == tag) {
+            let Some(v) = node.attribute(*attr) else {
+                continue;
+            };
+            match v.trim().parse::<f64>() {
+                Ok(x) if x.is_finite() && (!nonneg || x >= 0.0) => {}
+                Ok(x) if x.is_finite() => return Err(at(attr, v, "must be >= 0")),
+                _ => {
+                    return Err(at(
+                        attr,
+                        v,
+                        "expected a finite number (SI units, no suffix)",
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A link's `<inertial>` of zero mass and zero inertia: no inertial at all (a frame such as
+/// `world` or `tool0`, as Pinocchio reads it).
+fn empty_inertial(inertial: roxmltree::Node) -> bool {
+    let zero = |tag: &str, attrs: &[&str]| {
+        inertial
+            .children()
+            .find(|c| c.has_tag_name(tag))
+            .is_some_and(|c| {
+                attrs.iter().all(|a| {
+                    c.attribute(*a)
+                        .is_none_or(|v| v.trim().parse::<f64>() == Ok(0.0))
+                })
+            })
+    };
+    zero("mass", &["value"]) && zero("inertia", &["ixx", "ixy", "ixz", "iyy", "iyz", "izz"])
+}
+
 /// First pass with roxmltree: checks the file's structure and remembers line numbers and
 /// the presence of elements that urdf-rs fills with silent defaults.
 fn check_structure<'a>(
@@ -38,6 +153,7 @@ fn check_structure<'a>(
             "the root element must be <robot>",
         ));
     }
+    check_attributes(doc, file)?;
     let mut links = HashMap::new();
     let mut joints = HashMap::new();
     for node in root.children().filter(|n| n.is_element()) {
@@ -47,7 +163,9 @@ fn check_structure<'a>(
                 let name = node.attribute("name").ok_or_else(|| {
                     LoadError::new(file, Some(line), "<link>", "missing attribute `name`")
                 })?;
-                let has_inertial = node.children().any(|c| c.has_tag_name("inertial"));
+                let has_inertial = node
+                    .children()
+                    .any(|c| c.has_tag_name("inertial") && !empty_inertial(c));
                 if let Some(inertial) = node.children().find(|c| c.has_tag_name("inertial")) {
                     let iline = pos_line(doc, inertial);
                     let el = format!("<link name=\"{name}\"> <inertial>");

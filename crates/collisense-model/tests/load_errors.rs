@@ -285,3 +285,119 @@ fn profile_defaults_are_overridden_per_joint() {
     assert_eq!(p.joints[1].motor_inertia, 1.0);
     assert!(p.is_flexible());
 }
+
+/// A joint's friction table fills from `[defaults]` key by key, as every other key does (a
+/// joint that set only `viscous` used to lose the defaults' Coulomb level).
+#[test]
+fn profile_friction_fills_from_the_defaults_key_by_key() {
+    let p = profile(
+        "[defaults.motor_friction]\ncoulomb = 3.0\nstribeck_torque = 1.0\nstribeck_velocity = 0.05\n\
+         [joints.j1.motor_friction]\nviscous = 7.0\n[joints.j2.motor_friction]\ncoulomb = 1.0\n",
+    )
+    .expect("valid");
+    let (f1, f2) = (p.joints[0].motor_friction, p.joints[1].motor_friction);
+    assert_eq!(
+        (
+            f1.coulomb,
+            f1.viscous,
+            f1.stribeck_torque,
+            f1.stribeck_velocity
+        ),
+        (3.0, 7.0, 1.0, 0.05)
+    );
+    assert_eq!(
+        (f2.coulomb, f2.viscous, f2.stribeck_torque),
+        (1.0, 0.0, 1.0)
+    );
+}
+
+/// Numbers urdf-rs would read loosely are refused at their line: a unit suffix or an extra
+/// token in a vector (`0 0 100 mm` loaded as a 100 m offset, `0 0 90 deg` as 90 rad), a
+/// negative or nan effort or velocity limit (read as "unlimited"), a nan or negative radius,
+/// and unexpanded xacro (its macros were silently missing).
+#[test]
+fn loosely_written_numbers_and_xacro_are_refused_at_their_line() {
+    let arm = |j: &str| {
+        robot(&format!(
+            "{}{}",
+            link("l1"),
+            j.replace("<axis", "<origin xyz=\"0 0 0.1\" rpy=\"0 0 0\"/><axis")
+        ))
+    };
+    let good = joint("j1", "revolute", "base", "l1", "0 0 1");
+    load(&arm(&good)).expect("the arm loads");
+    for (from, to, needle) in [
+        (
+            "xyz=\"0 0 0.1\"",
+            "xyz=\"0 0 100 mm\"",
+            "<origin xyz=\"0 0 100 mm\">",
+        ),
+        (
+            "rpy=\"0 0 0\"",
+            "rpy=\"0 0 90 deg\"",
+            "<origin rpy=\"0 0 90 deg\">",
+        ),
+        (
+            "rpy=\"0 0 0\"",
+            "rpy=\"0 0\"",
+            "expected three finite numbers",
+        ),
+        (
+            "effort=\"10\"",
+            "effort=\"-10\"",
+            "<limit effort=\"-10\">: must be >= 0",
+        ),
+        (
+            "velocity=\"1\"",
+            "velocity=\"nan\"",
+            "<limit velocity=\"nan\">",
+        ),
+        (
+            "effort=\"10\"",
+            "effort=\"10Nm\"",
+            "expected a finite number",
+        ),
+        (
+            "xyz=\"0 0 0.1\"",
+            "xyz=\"0 0 ${l}\"",
+            "unexpanded xacro expression",
+        ),
+    ] {
+        // Each `from` is written once in the arm.
+        let text = arm(&good).replace(from, to);
+        let s = err(&text);
+        assert!(s.contains(needle) && s.contains("test.urdf:3"), "{to}: {s}");
+    }
+    let sphere = robot(&format!(
+        "<link name=\"l1\">{INERTIAL}<collision><geometry><sphere radius=\"-0.1\"/></geometry></collision></link>{good}"
+    ));
+    assert!(err(&sphere).contains("<sphere radius=\"-0.1\">: must be >= 0"));
+    let xacro = "<robot name=\"t\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\">\n<link name=\"base\"/>\n<xacro:arm parent=\"base\"/>\n</robot>";
+    let s = err(xacro);
+    assert!(
+        s.contains("<xacro:arm>") && s.contains("unexpanded xacro"),
+        "{s}"
+    );
+}
+
+/// A frame link whose `<inertial>` is zero mass and zero inertia (`world`, `tool0`) is no
+/// inertial at all, as Pinocchio reads it; it was refused as a non-physical mass.
+#[test]
+fn an_empty_inertial_is_no_inertial() {
+    let empty = r#"<inertial><mass value="0"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial>"#;
+    let text = format!(
+        "<robot name=\"t\">\n<link name=\"world\">{empty}</link>\n<link name=\"base\"/>{}{}<link name=\"tool0\">{empty}</link>{}\n</robot>",
+        link("l1"),
+        joint("fix", "fixed", "world", "base", "0 0 1"),
+        joint("j1", "revolute", "base", "l1", "0 0 1")
+    )
+    .replace("</robot>", &format!("{}\n</robot>", joint("tool", "fixed", "l1", "tool0", "0 0 1")));
+    let r = load(&text).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(r.model.dof(), 1);
+    // A movable leaf with only an empty inertial is still refused: it would have no mass.
+    let text = robot(&format!(
+        "<link name=\"l1\">{empty}</link>{}",
+        joint("j1", "revolute", "base", "l1", "0 0 1")
+    ));
+    assert!(err(&text).contains("missing <inertial>"));
+}
