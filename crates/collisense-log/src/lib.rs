@@ -478,7 +478,8 @@ pub struct Recording {
     /// messages come (from [`read_joint_states`] on a finished file: the chunks read first,
     /// then the other channels by id).
     pub channels: Vec<(String, String)>,
-    /// True if the file ended early (a killed recording): everything before is kept.
+    /// True if the file ended early (a killed recording, possibly padded with zeros after the
+    /// cut): everything before is kept.
     pub truncated: bool,
     /// The robot stored with the joint states, if the recorder was given one.
     pub robot: Option<RobotSource>,
@@ -1073,11 +1074,22 @@ fn read_linear(
     streams: Streams,
     truncated: bool,
 ) -> Result<Recording, LogError> {
-    let stream = mcap::MessageStream::new_with_options(data, Options::IgnoreEndMagic.into())
-        .map_err(|e| LogError::Mcap {
-            file: file.to_owned(),
-            message: e.to_string(),
-        })?;
+    // A crashed recording may end in zeros after the cut: they are no records.
+    let data = if truncated {
+        let end = data.iter().rposition(|&b| b != 0).map_or(0, |i| i + 1);
+        &data[..end]
+    } else {
+        data
+    };
+    // Chunk CRCs are checked: a damaged chunk is an error, never data.
+    let stream = mcap::MessageStream::new_with_options(
+        data,
+        Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
+    )
+    .map_err(|e| LogError::Mcap {
+        file: file.to_owned(),
+        message: e.to_string(),
+    })?;
     let mut col = Collector::new(file);
     // A finished file ends with the footer and the magic; anything else was cut short.
     col.rec.truncated = truncated;

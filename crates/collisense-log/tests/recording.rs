@@ -796,3 +796,46 @@ fn a_damaged_joint_state_chunk_is_an_error_naming_the_channel_never_a_panic() {
         }
     }
 }
+
+/// A damaged chunk is never read as data: a digit flipped in an uncompressed joint-state
+/// chunk (its CRC fails) used to come back, through the linear reading the indexed one falls
+/// back to, as a silently wrong joint angle; it is now an error. A crashed recording whose
+/// tail after the cut is zeros lost every sample; it now reads the exact prefix, flagged
+/// `truncated`.
+#[test]
+fn a_damaged_chunk_is_an_error_and_a_zero_tail_keeps_the_exact_prefix() {
+    let w = write(
+        7,
+        2000,
+        &RecordOptions {
+            compression: collisense_log::Compression::None,
+            ..Default::default()
+        },
+    );
+    let (_, chunks) = joint_state_chunks(&w.bytes);
+    let c = &chunks[chunks.len() / 2];
+    let mid = (c.chunk_start_offset + c.chunk_length / 2) as usize;
+    let dir = tempfile::tempdir().unwrap();
+    // One byte in the middle of the chunk's records (uncompressed: it is the data itself).
+    let mut flipped = w.bytes.clone();
+    flipped[mid] ^= 0x01;
+    let path = dir.path().join("flipped.mcap");
+    std::fs::write(&path, &flipped).unwrap();
+    match read(&path) {
+        Err(e) => assert!(e.to_string().contains("flipped.mcap"), "{e}"),
+        Ok(r) => panic!(
+            "read {} joint states from a damaged chunk",
+            r.joint_states.len()
+        ),
+    }
+    // Cut in the middle of that chunk and padded with zeros, as a crash may leave it.
+    let mut zeros = w.bytes[..mid].to_vec();
+    zeros.extend(std::iter::repeat_n(0u8, 8192));
+    let path = dir.path().join("zeros.mcap");
+    std::fs::write(&path, &zeros).unwrap();
+    let r = read(&path).unwrap_or_else(|e| panic!("{e}"));
+    let k = r.joint_states.len();
+    println!("zeros.mcap: {k} of 2000 joint states kept");
+    assert!(r.truncated && k > 0 && k < 2000, "{k} joint states");
+    assert!(r.joint_states[..] == w.js[..k], "the prefix is exact");
+}
