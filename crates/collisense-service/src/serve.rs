@@ -107,17 +107,39 @@ fn start_recorder(
         .name("collisense-record".into())
         .spawn(move || -> Result<u64, String> {
             let mut n = 0u64;
+            // A recording's time only advances (readers refuse one that goes back): samples
+            // older than the last recorded one (reordered, or from a publisher that restarted
+            // its clock) are counted and noted, not written.
+            let mut last_t = f64::NEG_INFINITY;
+            let mut skipped = 0u64;
             for item in rx {
                 match item {
                     Rec::Sample(b) => {
                         let (js, mo) = *b;
                         let (a, b) = to_log(&js, &mo);
+                        let t = a.t.unwrap_or(0.0);
+                        if t < last_t {
+                            skipped += 1;
+                            continue;
+                        }
+                        last_t = t;
                         rec.joint_state(&a).map_err(|e| e.to_string())?;
                         rec.monitor(&monitor, &b).map_err(|e| e.to_string())?;
                         n += 1;
                     }
                     Rec::Event(e) => rec.event(&e).map_err(|e| e.to_string())?,
                 }
+            }
+            if skipped > 0 {
+                rec.event(&EventMsg {
+                    timestamp: Stamp::from_secs(last_t.max(0.0)),
+                    kind: "note".into(),
+                    monitor: None,
+                    text: format!(
+                        "{skipped} samples older than the last recorded one were not recorded"
+                    ),
+                })
+                .map_err(|e| e.to_string())?;
             }
             rec.finish().map_err(|e| e.to_string())?;
             Ok(n)
