@@ -451,3 +451,28 @@ def test_plot_recording_writes_a_png(tmp_path, ideal_demo):
     assert len(fig.axes) == 3  # two joints + the timeline
     with pytest.raises(KeyError, match="not in the recording"):
         cs.plot_recording(ideal_demo, monitor="no_such")
+
+
+def test_two_joint_state_channels_are_an_error_not_one_interleaved_series(tmp_path):
+    """A bag with the robot's /joint_states and a controller's /desired/joint_states used to
+    read as one series alternating between the two (and replayed with half its samples
+    refused); the reader takes one series and refuses a second channel by name."""
+    from mcap.writer import Writer
+
+    m = cs.Model.from_urdf(PANDA)
+    T = 50
+    t, q, qd, tau = _synthetic(n=m.dof, T=T)
+    p = tmp_path / "two.mcap"
+    with open(p, "wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema("sensor_msgs/msg/JointState", "ros2msg", JOINT_STATE_MSGDEF.encode())
+        a = w.register_channel("/joint_states", "cdr", sid)
+        b = w.register_channel("/desired/joint_states", "cdr", sid)
+        for k in range(T):
+            ns = int(round(t[k] * 1e9))
+            for cid, off in [(a, 0.0), (b, 0.5)]:
+                w.add_message(cid, log_time=ns, publish_time=ns, data=_joint_state_cdr(t[k], m.joint_names, q[k] + off, qd[k], tau[k]))
+        w.finish()
+    with pytest.raises(cs.CollisenseError, match="second joint-state channel beside /joint_states"):
+        cs.read_mcap(p)

@@ -799,6 +799,9 @@ struct Collector<'f> {
     rec: Recording,
     ros_states: Vec<ros2::RosJointState>,
     channels: HashMap<u16, ChannelState>,
+    /// The channel the joint states come from, and the one the ROS 2 joint states do.
+    joint_state_channel: Option<(u16, String)>,
+    ros_channel: Option<(u16, String)>,
 }
 
 impl<'f> Collector<'f> {
@@ -808,6 +811,8 @@ impl<'f> Collector<'f> {
             rec: Recording::default(),
             ros_states: Vec::new(),
             channels: HashMap::new(),
+            joint_state_channel: None,
+            ros_channel: None,
         }
     }
 
@@ -869,6 +874,24 @@ impl<'f> Collector<'f> {
         };
         if let Decoded::Bad(e) = m {
             return Err(bad(e));
+        }
+        // One series of each: two channels (a robot's states and a controller's desired
+        // ones, say) would interleave into one.
+        let first = match m {
+            Decoded::JointState(_) => Some(&mut self.joint_state_channel),
+            Decoded::Ros(_) => Some(&mut self.ros_channel),
+            _ => None,
+        };
+        if let Some(first) = first {
+            match first {
+                Some((k, topic)) if *k != id => {
+                    return Err(bad(format!(
+                        "a second joint-state channel beside {topic}: collisense reads one series; write the other to another file"
+                    )));
+                }
+                Some(_) => {}
+                None => *first = Some((id, c.topic.clone())),
+            }
         }
         if let Some(t) = time {
             if let Some(p) = c.last_time {
