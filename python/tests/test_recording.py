@@ -395,24 +395,31 @@ uint32 nanosec
 """
 
 
-def test_ros2_joint_state_file_from_another_writer_replays(tmp_path):
+def _ros_bag(path, names, t, q, qd, tau, topics=(("/joint_states", 0.0),)):
+    """A ROS 2 bag of sensor_msgs/JointState written by the PyPI mcap writer: one channel per
+    (topic, offset added to q), a message per sample on each."""
     from mcap.writer import Writer
 
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema("sensor_msgs/msg/JointState", "ros2msg", JOINT_STATE_MSGDEF.encode())
+        channels = [(w.register_channel(topic, "cdr", sid), off) for topic, off in topics]
+        for k in range(len(t)):
+            ns = int(round(t[k] * 1e9))
+            for cid, off in channels:
+                w.add_message(cid, log_time=ns, publish_time=ns, data=_joint_state_cdr(t[k], names, q[k] + off, qd[k], tau[k]))
+        w.finish()
+
+
+def test_ros2_joint_state_file_from_another_writer_replays(tmp_path):
     m = cs.Model.from_urdf(PANDA)
     T = 400
     t0 = 1700000000.0  # wall-clock stamps, as a real robot would write
     t, q, qd, tau = _synthetic(n=m.dof, T=T)
     t = t0 + np.arange(T) * 1e-3
     p = tmp_path / "ros2.mcap"
-    with open(p, "wb") as f:
-        w = Writer(f)
-        w.start(profile="ros2", library="test")
-        sid = w.register_schema("sensor_msgs/msg/JointState", "ros2msg", JOINT_STATE_MSGDEF.encode())
-        cid = w.register_channel("/joint_states", "cdr", sid)
-        for k in range(T):
-            ns = int(round(t[k] * 1e9))
-            w.add_message(cid, log_time=ns, publish_time=ns, data=_joint_state_cdr(t[k], m.joint_names, q[k], qd[k], tau[k]))
-        w.finish()
+    _ros_bag(p, m.joint_names, t, q, qd, tau)
     r = cs.read_mcap(p)
     js = r["joint_state"]
     assert r["joint_names"] == m.joint_names
@@ -457,22 +464,10 @@ def test_two_joint_state_channels_are_an_error_not_one_interleaved_series(tmp_pa
     """A bag with the robot's /joint_states and a controller's /desired/joint_states used to
     read as one series alternating between the two (and replayed with half its samples
     refused); the reader takes one series and refuses a second channel by name."""
-    from mcap.writer import Writer
-
     m = cs.Model.from_urdf(PANDA)
     T = 50
     t, q, qd, tau = _synthetic(n=m.dof, T=T)
     p = tmp_path / "two.mcap"
-    with open(p, "wb") as f:
-        w = Writer(f)
-        w.start(profile="ros2", library="test")
-        sid = w.register_schema("sensor_msgs/msg/JointState", "ros2msg", JOINT_STATE_MSGDEF.encode())
-        a = w.register_channel("/joint_states", "cdr", sid)
-        b = w.register_channel("/desired/joint_states", "cdr", sid)
-        for k in range(T):
-            ns = int(round(t[k] * 1e9))
-            for cid, off in [(a, 0.0), (b, 0.5)]:
-                w.add_message(cid, log_time=ns, publish_time=ns, data=_joint_state_cdr(t[k], m.joint_names, q[k] + off, qd[k], tau[k]))
-        w.finish()
+    _ros_bag(p, m.joint_names, t, q, qd, tau, topics=[("/joint_states", 0.0), ("/desired/joint_states", 0.5)])
     with pytest.raises(cs.CollisenseError, match="second joint-state channel beside /joint_states"):
         cs.read_mcap(p)
