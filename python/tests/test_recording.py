@@ -395,9 +395,11 @@ uint32 nanosec
 """
 
 
-def _ros_bag(path, names, t, q, qd, tau, topics=(("/joint_states", 0.0),)):
+def _ros_bag(path, names, t, q, qd, tau, topics=(("/joint_states", 0.0),), reversed_from=None, renamed=None):
     """A ROS 2 bag of sensor_msgs/JointState written by the PyPI mcap writer: one channel per
-    (topic, offset added to q), a message per sample on each."""
+    (topic, offset added to q), a message per sample on each; from row `reversed_from` on,
+    the joints are listed (names and values) in reverse order; `renamed = (row, names)`
+    names them otherwise from that row on."""
     from mcap.writer import Writer
 
     with open(path, "wb") as f:
@@ -407,8 +409,11 @@ def _ros_bag(path, names, t, q, qd, tau, topics=(("/joint_states", 0.0),)):
         channels = [(w.register_channel(topic, "cdr", sid), off) for topic, off in topics]
         for k in range(len(t)):
             ns = int(round(t[k] * 1e9))
+            flip = slice(None, None, -1) if reversed_from is not None and k >= reversed_from else slice(None)
             for cid, off in channels:
-                w.add_message(cid, log_time=ns, publish_time=ns, data=_joint_state_cdr(t[k], names, q[k] + off, qd[k], tau[k]))
+                listed = renamed[1] if renamed is not None and k >= renamed[0] else list(names)
+                data = _joint_state_cdr(t[k], listed[flip], (q[k] + off)[flip], qd[k][flip], tau[k][flip])
+                w.add_message(cid, log_time=ns, publish_time=ns, data=data)
         w.finish()
 
 
@@ -471,3 +476,23 @@ def test_two_joint_state_channels_are_an_error_not_one_interleaved_series(tmp_pa
     _ros_bag(p, m.joint_names, t, q, qd, tau, topics=[("/joint_states", 0.0), ("/desired/joint_states", 0.5)])
     with pytest.raises(cs.CollisenseError, match="second joint-state channel beside /joint_states"):
         cs.read_mcap(p)
+
+
+def test_ros2_joint_states_are_matched_by_name_in_every_message(tmp_path):
+    """A bag whose messages list the joints in another order part way (as a driver restart
+    may) reads every row in the first message's order; its values used to land on the wrong
+    joints. A message naming other joints is an error."""
+    m = cs.Model.from_urdf(PANDA)
+    t, q, qd, tau = _synthetic(n=m.dof, T=60)
+    p = tmp_path / "reordered.mcap"
+    _ros_bag(p, m.joint_names, t, q, qd, tau, reversed_from=30)
+    js = cs.read_mcap(p)["joint_state"]
+    np.testing.assert_array_equal(js["q"], q)
+    np.testing.assert_array_equal(js["qd"], qd)
+    np.testing.assert_array_equal(js["tau_j"], tau)
+    other = list(m.joint_names)
+    other[2] = "gripper"
+    p2 = tmp_path / "renamed.mcap"
+    _ros_bag(p2, m.joint_names, t, q, qd, tau, renamed=(30, other))
+    with pytest.raises(cs.CollisenseError, match="gripper.*not those of the first message"):
+        cs.read_mcap(p2)

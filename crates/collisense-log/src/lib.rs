@@ -1156,7 +1156,40 @@ fn ros_into_joint_states(
     if rec.joint_states.is_empty() && !ros_states.is_empty() {
         rec.joint_names = ros_states[0].name.clone();
         let n = rec.joint_names.len();
-        for (k, s) in ros_states.into_iter().enumerate() {
+        for (k, mut s) in ros_states.into_iter().enumerate() {
+            // Each message names its joints: one that lists them in another order is put in
+            // the first message's (its values used to land on the wrong joints).
+            if s.name != rec.joint_names {
+                let order: Option<Vec<usize>> = (s.name.len() == n)
+                    .then(|| {
+                        rec.joint_names
+                            .iter()
+                            .map(|j| s.name.iter().position(|x| x == j))
+                            .collect()
+                    })
+                    .flatten();
+                let Some(order) = order else {
+                    return Err(LogError::Message {
+                        file: file.to_owned(),
+                        channel: "sensor_msgs/JointState".into(),
+                        index: k,
+                        message: format!(
+                            "joints {:?} are not those of the first message, {:?}",
+                            s.name, rec.joint_names
+                        ),
+                    });
+                };
+                let permute = |v: &[f64]| -> Vec<f64> {
+                    if v.len() == n {
+                        order.iter().map(|&i| v[i]).collect()
+                    } else {
+                        v.to_vec()
+                    }
+                };
+                s.position = permute(&s.position);
+                s.velocity = permute(&s.velocity);
+                s.effort = permute(&s.effort);
+            }
             if s.position.len() != n
                 || (!s.velocity.is_empty() && s.velocity.len() != n)
                 || (!s.effort.is_empty() && s.effort.len() != n)
