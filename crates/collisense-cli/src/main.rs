@@ -1126,15 +1126,7 @@ fn demo(ui: &Ui, out: &Path) -> Result<serde_json::Value, Failure> {
     let calib = played.samples;
     let n = robot.model.dof();
     for (i, m) in sc.monitor.iter_mut().enumerate() {
-        let dims = if matches!(
-            m.method,
-            collisense_model::monitors::Method::EnergyObserver
-                | collisense_model::monitors::Method::EnergyObserverTotal
-        ) {
-            1
-        } else {
-            n
-        };
+        let dims = if m.method.is_scalar() { 1 } else { n };
         let mut mx = vec![0.0f64; n];
         for s in &calib {
             for (m, mu) in mx.iter_mut().zip(s.outputs[i].mu.iter()).take(dims) {

@@ -83,6 +83,14 @@ pub enum Method {
     MotorFrictionObserver,
 }
 
+impl Method {
+    /// True for the energy observers (46)/(48), whose monitoring signal is one number: one
+    /// threshold stands for every joint.
+    pub fn is_scalar(self) -> bool {
+        matches!(self, Method::EnergyObserver | Method::EnergyObserverTotal)
+    }
+}
+
 /// One `[[monitor]]` table.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -242,12 +250,8 @@ impl CalibrationFile {
             Some(v) => {
                 // An energy observer's signal is one number: `calibrate` writes its one
                 // threshold, which stands for every joint.
-                let scalar = matches!(
-                    m.method,
-                    Method::EnergyObserver | Method::EnergyObserverTotal
-                );
                 let v = match v[..] {
-                    [x] if scalar => PerJoint::Scalar(x),
+                    [x] if m.method.is_scalar() => PerJoint::Scalar(x),
                     _ => PerJoint::List(v.clone()),
                 };
                 per_joint("[thresholds]".into(), &toml_key(name), &v)?;
@@ -481,14 +485,7 @@ impl<const N: usize> Monitor<N> {
         }
         let detector = thresholds.map(|hi| {
             let lo = contact.unwrap_or(hi);
-            let dof = if matches!(
-                c.method,
-                Method::EnergyObserver | Method::EnergyObserverTotal
-            ) {
-                1
-            } else {
-                n
-            };
+            let dof = if c.method.is_scalar() { 1 } else { n };
             Detector::new(dof, ThresholdPolicy::two_level(lo, hi), c.debounce)
         });
         let wrench = match &c.wrench_link {

@@ -122,6 +122,14 @@ pub(crate) struct Clock {
 }
 
 impl Clock {
+    /// A clock of step `dt` (checked) that has seen no sample.
+    pub fn new(dt: f64) -> PyResult<Self> {
+        Ok(Clock {
+            dt: check_dt(dt)?,
+            last: None,
+        })
+    }
+
     pub fn next(&self, t: Option<f64>) -> PyResult<f64> {
         match t {
             Some(t) if !t.is_finite() => {
@@ -520,10 +528,7 @@ fn core<M>(
         model,
         inner,
         fields,
-        clock: Clock {
-            dt: check_dt(dt)?,
-            last: None,
-        },
+        clock: Clock::new(dt)?,
     })
 }
 
@@ -904,10 +909,7 @@ impl PyLinkStateEstimator {
         Ok(Self {
             n,
             inner,
-            clock: Clock {
-                dt: check_dt(dt)?,
-                last: None,
-            },
+            clock: Clock::new(dt)?,
         })
     }
 
@@ -984,10 +986,7 @@ impl PyTorqueTube {
             model,
             inner,
             capacity,
-            clock: Clock {
-                dt: check_dt(dt)?,
-                last: None,
-            },
+            clock: Clock::new(dt)?,
             torque: src,
         })
     }
@@ -1104,10 +1103,7 @@ impl PyFrictionCorrection {
         Ok(Self {
             n,
             inner,
-            clock: Clock {
-                dt: check_dt(dt)?,
-                last: None,
-            },
+            clock: Clock::new(dt)?,
         })
     }
 
@@ -1208,10 +1204,7 @@ impl PyFrictionFit {
         Ok(Self {
             n,
             inner,
-            clock: Clock {
-                dt: check_dt(dt)?,
-                last: None,
-            },
+            clock: Clock::new(dt)?,
         })
     }
 

@@ -149,16 +149,14 @@ impl<const N: usize, S: AsMut<[TubeSample<N>]> + AsRef<[TubeSample<N>]>> TorqueT
         let t = self.run_time(s.t)?;
         let n = model.dof();
         if self.runs == 0 {
-            let cap = self.buffer.as_ref().len();
-            if self.len >= cap {
+            if self.len >= self.capacity() {
                 return Err(SampleError::BadParameter {
                     what: "torque tube buffer is full",
                 });
             }
-            if self.len > 0 && !(t > self.buffer.as_ref()[self.len - 1].t) {
-                return Err(SampleError::BadTime {
-                    dt: t - self.buffer.as_ref()[self.len - 1].t,
-                });
+            // Points stay in time order across runs started anew (`start_run`).
+            if let Some(last) = self.points().last().filter(|p| !(t > p.t)) {
+                return Err(SampleError::BadTime { dt: t - last.t });
             }
             let mut p = TubeSample {
                 t,
