@@ -38,7 +38,7 @@ from ._native import (
     virtual_wrist_sensor,
     write_mcap,
 )
-from .recording import plot_recording, replay
+from .recording import plot_recording, replay, select_joints
 
 __all__ = [
     "AbsoluteTorque",
@@ -72,6 +72,7 @@ __all__ = [
     "plot_recording",
     "read_mcap",
     "replay",
+    "select_joints",
     "virtual_wrist_sensor",
     "write_mcap",
 ]

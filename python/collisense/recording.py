@@ -10,7 +10,7 @@ import numpy as np
 
 from ._native import read_mcap
 
-__all__ = ["replay", "plot_recording"]
+__all__ = ["replay", "select_joints", "plot_recording"]
 
 _TORQUE_ARGS = {"MomentumObserver", "VelocityObserver", "EnergyObserver", "DirectEstimation"}
 
@@ -19,17 +19,41 @@ def _load(recording: str | Path | Mapping[str, Any]) -> Mapping[str, Any]:
     return read_mcap(recording) if isinstance(recording, (str, Path)) else recording
 
 
-def replay(recording: str | Path | Mapping[str, Any], monitor: Any, torque: str = "tau_j") -> np.ndarray:
+def select_joints(recording: Mapping[str, Any], joints: Sequence[str]) -> dict[str, np.ndarray]:
+    """The joint states of a recording (as `read_mcap` gives them) with the columns of the
+    joints named `joints`, in that order: a ROS bag may list the joints in another order than
+    the robot's model, or add a gripper's. A joint the recording lacks is a ValueError that
+    names it; a recording without joint names is taken to be in the order of `joints`."""
+    js = recording["joint_state"]
+    have = list(recording.get("joint_names") or [])
+    joints = list(joints)
+    if not have or have == joints:
+        return dict(js)
+    missing = [j for j in joints if j not in have]
+    if missing:
+        raise ValueError(f"recording: it has no joint {missing} (its joints are {have})")
+    cols = [have.index(j) for j in joints]
+    return {k: (np.asarray(v)[:, cols] if k != "t" else np.asarray(v)) for k, v in js.items()}
+
+
+def replay(
+    recording: str | Path | Mapping[str, Any],
+    monitor: Any,
+    torque: str = "tau_j",
+    joints: Sequence[str] | None = None,
+) -> np.ndarray:
     """Runs `monitor` (a collisense monitor object with `run`) over the joint states of a
     recording and returns its output, (T, n) or (T,) for scalar monitors. `torque` picks the
     recorded torque fed as `tau` ("tau_j" or "tau_m"); the TotalMomentumObserver and the
-    MotorFrictionObserver get the motor signals they need."""
+    MotorFrictionObserver get the motor signals they need. `joints` (the monitor's model's
+    `joint_names()`) takes the recording's joints by name, in the model's order (see
+    `select_joints`); without it, they are used in the order recorded."""
     rec = _load(recording)
-    js = rec["joint_state"]
-    if len(js["t"]) == 0:
+    if len(rec["joint_state"]["t"]) == 0:
         raise ValueError("recording: no joint states")
     if torque not in ("tau_j", "tau_m"):
         raise ValueError(f"torque: expected 'tau_j' or 'tau_m', got {torque!r}")
+    js = rec["joint_state"] if joints is None else select_joints(rec, joints)
     kind = type(monitor).__name__
     t = js["t"]
     if kind == "TotalMomentumObserver":

@@ -147,6 +147,34 @@ def test_replay_every_joint_state_monitor(ideal_demo):
         np.testing.assert_allclose(out, r["monitors"][name]["residual"], rtol=0, atol=1e-12, err_msg=name)
 
 
+def test_replay_takes_the_models_joints_by_name(ideal_demo):
+    """A recording that lists the joints in another order, with a gripper joint among them (as
+    a ROS driver may), replays as the model's own order does when given the model's joint
+    names; a recording that lacks one of them is an error naming it."""
+    r = cs.read_mcap(ideal_demo)
+    m = cs.Model.from_urdf(LWR4)
+    names = m.joint_names
+    assert r["joint_names"] == names
+    order = list(range(6, 2, -1)) + [None] + list(range(2, -1, -1))
+    shuffled = dict(r)
+    shuffled["joint_names"] = [names[i] if i is not None else "gripper_finger_joint" for i in order]
+    shuffled["joint_state"] = {
+        k: (v if k == "t" else np.stack([v[:, i] if i is not None else np.full(len(v), 0.04) for i in order], axis=1))
+        for k, v in r["joint_state"].items()
+    }
+    mu = cs.replay(r, cs.MomentumObserver(m, 20.0, 1e-3, torque="joint"))
+    again = cs.replay(shuffled, cs.MomentumObserver(m, 20.0, 1e-3, torque="joint"), joints=names)
+    np.testing.assert_array_equal(mu, again)
+    picked = cs.select_joints(shuffled, names)
+    for k, v in r["joint_state"].items():
+        np.testing.assert_array_equal(picked[k], v, err_msg=k)
+    lacking = dict(r)
+    lacking["joint_names"] = names[:-1]
+    lacking["joint_state"] = {k: (v if k == "t" else v[:, :-1]) for k, v in r["joint_state"].items()}
+    with pytest.raises(ValueError, match=f"no joint \\['{names[-1]}'\\]"):
+        cs.replay(lacking, cs.MomentumObserver(m, 20.0, 1e-3), joints=names)
+
+
 def test_replay_rejects_bad_arguments(ideal_demo):
     r = cs.read_mcap(ideal_demo)
     m = cs.Model.from_urdf(LWR4)

@@ -108,7 +108,7 @@ def test_every_public_name_of_the_package_is_in_the_stub(tree):
     names = top_level(tree)
     # the pure-Python helpers (collisense.recording) carry their annotations in their source
     python_names = [n for n in cs.__all__ if getattr(getattr(cs, n), "__module__", "") == "collisense.recording"]
-    assert sorted(python_names) == ["plot_recording", "replay"]
+    assert sorted(python_names) == ["plot_recording", "replay", "select_joints"]
     native_names = [n for n in cs.__all__ if n not in python_names]
     missing = [n for n in native_names if n not in names]
     assert not missing, f"not in {STUB.name}: {missing}"

@@ -536,12 +536,6 @@ fn replay_robot(
             ));
         }
     };
-    if !rec.joint_names.is_empty() && rec.joint_names != r.joint_names {
-        return Err(usage(format!(
-            "recording joints {:?} do not match the robot's {:?}",
-            rec.joint_names, r.joint_names
-        )));
-    }
     Ok(r)
 }
 
@@ -599,7 +593,7 @@ fn replay(
     joint_states: JointStatesArg,
 ) -> Result<serde_json::Value, Failure> {
     let t0 = Instant::now();
-    let states = collisense_log::JointStateStream::open(input)?;
+    let mut states = collisense_log::JointStateStream::open(input)?;
     let rec = states.info.clone();
     let samples = states.len;
     if samples == 0 {
@@ -610,6 +604,8 @@ fn replay(
     }
     let robot_arg = robot;
     let robot = replay_robot(robot, profile, &rec)?;
+    // The robot's joints, in its order, whatever order the recording keeps them in.
+    states.select_joints(&robot.joint_names)?;
     let mut cfg = monitors_config(monitors)?;
     if let Some(t) = thresholds {
         let cal = calibration_file(t)?;
@@ -747,8 +743,9 @@ fn monitors_for(
     ),
     Failure,
 > {
-    let states = collisense_log::JointStateStream::open(input)?;
+    let mut states = collisense_log::JointStateStream::open(input)?;
     let robot = replay_robot(robot, None, &states.info)?;
+    states.select_joints(&robot.joint_names)?;
     let mut cfg = monitors_config(cfg_path)?;
     for m in &mut cfg.monitor {
         m.thresholds = None;

@@ -657,3 +657,128 @@ fn replay_and_calibrate_keep_their_inputs_and_every_sample() {
         assert!(e.contains(needle), "{needle}: {e}");
     }
 }
+
+/// A recording that keeps the joints in another order, with a gripper joint among them (as
+/// a ROS driver may), replays and calibrates as the robot's own order does, to the bit; one
+/// that lacks a joint of the robot is refused with a line naming it.
+#[test]
+fn replay_and_calibrate_take_the_robots_joints_in_any_recorded_order() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let d = dir.path();
+    let sc = scenario_with(d, 2.0);
+    let rec = d.join("run.mcap");
+    let o = bin()
+        .args(["--quiet", "simulate", "--scenario"])
+        .arg(&sc)
+        .arg("--out")
+        .arg(&rec)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let monitors = d.join("monitors.toml");
+    std::fs::write(&monitors, MONITORS).expect("write");
+    let before = collisense_log::read(&rec).expect("recording");
+    // The joints reversed, a gripper joint in the middle; or the last joint dropped.
+    let rewrite = |path: &Path, names: Vec<String>, order: &[Option<usize>]| {
+        let mut w = collisense_log::Recorder::create(
+            path,
+            &names,
+            &collisense_log::RecordOptions {
+                robot: before.robot.clone(),
+                ..Default::default()
+            },
+        )
+        .expect("create");
+        for m in &before.joint_states {
+            let mut m = m.clone();
+            for v in m.arrays_mut() {
+                *v = order.iter().map(|o| o.map_or(0.04, |i| v[i])).collect();
+            }
+            w.joint_state(&m).expect("write");
+        }
+        w.finish().expect("finish");
+    };
+    let n = before.joint_names.len();
+    let mut names: Vec<String> = before.joint_names.iter().rev().cloned().collect();
+    let mut order: Vec<Option<usize>> = (0..n).rev().map(Some).collect();
+    names.insert(3, "gripper_finger_joint".into());
+    order.insert(3, None);
+    let shuffled = d.join("shuffled.mcap");
+    rewrite(&shuffled, names, &order);
+    let short = d.join("short.mcap");
+    rewrite(
+        &short,
+        before.joint_names[..n - 1].to_vec(),
+        &(0..n - 1).map(Some).collect::<Vec<_>>(),
+    );
+    let run = |args: &[&std::ffi::OsStr]| bin().args(args).output().expect("run");
+    let os = |p: &Path| p.as_os_str().to_owned();
+    let mut outputs = Vec::new();
+    for input in [&rec, &shuffled] {
+        let out = d.join(format!("replayed_{}", input.file_name().unwrap().display()));
+        let cal = d.join(format!("cal_{}.toml", input.file_name().unwrap().display()));
+        let o = run(&[
+            "--quiet".as_ref(),
+            "replay".as_ref(),
+            &os(input),
+            "--monitors".as_ref(),
+            &os(&monitors),
+            "--out".as_ref(),
+            &os(&out),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let o = run(&[
+            "--quiet".as_ref(),
+            "calibrate".as_ref(),
+            &os(input),
+            "--monitors".as_ref(),
+            &os(&monitors),
+            "--out".as_ref(),
+            &os(&cal),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let replayed = collisense_log::read(&out).expect("replayed");
+        outputs.push((replayed, std::fs::read_to_string(&cal).expect("cal")));
+    }
+    let (a, b) = (&outputs[0].0, &outputs[1].0);
+    assert_eq!(
+        b.joint_names, before.joint_names,
+        "the output is in the robot's order"
+    );
+    assert_eq!(a.joint_states, b.joint_states);
+    for name in ["momentum", "energy"] {
+        let bits = |r: &collisense_log::Recording| {
+            r.monitors[name]
+                .iter()
+                .flat_map(|o| o.residual.iter().map(|f| f.to_bits()))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            bits(a),
+            bits(b),
+            "{name}: the shuffled recording replays differently"
+        );
+    }
+    assert_eq!(
+        outputs[0].1, outputs[1].1,
+        "the calibrated thresholds differ"
+    );
+    for cmd in ["replay", "calibrate"] {
+        let o = run(&[
+            cmd.as_ref(),
+            &os(&short),
+            "--monitors".as_ref(),
+            &os(&monitors),
+        ]);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {e}");
+        assert!(
+            e.contains(&format!(
+                "it has no joint [\"{}\"]",
+                before.joint_names[n - 1]
+            )),
+            "{cmd}: {e}"
+        );
+        assert_eq!(e.lines().count(), 1, "{cmd}: {e}");
+    }
+}

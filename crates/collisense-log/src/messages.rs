@@ -76,6 +76,9 @@ impl JointStateMsg {
         ]
     }
 
+    /// The names of [`JointStateMsg::arrays`], in their order.
+    pub const ARRAY_NAMES: [&'static str; 6] = ["q", "qd", "theta", "theta_dot", "tau_m", "tau_j"];
+
     /// [`JointStateMsg::arrays`], to fill in place.
     pub fn arrays_mut(&mut self) -> [&mut Vec<f64>; 6] {
         [

@@ -71,6 +71,9 @@ pub struct JointStateStream {
     /// message indexes count them).
     pub len: usize,
     source: Source,
+    /// For [`JointStateStream::select_joints`]: the recording's joint count and, for each
+    /// selected joint, its index in the recording.
+    order: Option<(usize, Vec<usize>)>,
 }
 
 impl JointStateStream {
@@ -88,6 +91,7 @@ impl JointStateStream {
             info,
             len: states.len(),
             source: Source::Loaded(states),
+            order: None,
         })
     }
 
@@ -164,7 +168,44 @@ impl JointStateStream {
                 kind: k,
                 expected,
             },
+            order: None,
         })
+    }
+
+    /// Hands out each joint state with the joints `names`, in that order, however the
+    /// recording orders them; joints of the recording that are not in `names` (a gripper's,
+    /// say) are left out. An error names the joints the recording does not have. A recording
+    /// without joint names is taken to be in the order of `names`.
+    pub fn select_joints(&mut self, names: &[String]) -> Result<(), LogError> {
+        let have = &self.info.joint_names;
+        if have.is_empty() || have.as_slice() == names {
+            self.info.joint_names = names.to_vec();
+            self.order = None;
+            return Ok(());
+        }
+        let order: Vec<Option<usize>> = names
+            .iter()
+            .map(|n| have.iter().position(|h| h == n))
+            .collect();
+        let missing: Vec<&String> = names
+            .iter()
+            .zip(&order)
+            .filter_map(|(n, o)| o.is_none().then_some(n))
+            .collect();
+        if !missing.is_empty() {
+            return Err(LogError::MissingChannel {
+                file: self.name.clone(),
+                channel: self
+                    .info
+                    .channels
+                    .first()
+                    .map_or_else(|| JOINT_STATE.to_owned(), |(topic, _)| topic.clone()),
+                message: format!("it has no joint {missing:?} (its joints are {have:?})"),
+            });
+        }
+        self.order = Some((have.len(), order.into_iter().flatten().collect()));
+        self.info.joint_names = names.to_vec();
+        Ok(())
     }
 
     /// Calls `each(index, state)` for every joint state in order. Stops at the first bad
@@ -182,8 +223,17 @@ impl JointStateStream {
         };
         let mut last: Option<f64> = None;
         let mut index = 0;
-        // Checks time order, then hands the state on.
+        let mut selected = JointStateMsg::default();
+        let order = self.order.as_ref();
+        // Checks time order, selects the joints, then hands the state on.
         let mut take = |m: &JointStateMsg, index: usize| -> Result<bool, LogError> {
+            let m = match order {
+                None => m,
+                Some((n, order)) => {
+                    select(m, *n, order, &mut selected).map_err(|e| bad(index, e))?;
+                    &selected
+                }
+            };
             let t = m.time();
             if let Some(p) = last {
                 if t < p {
@@ -291,4 +341,31 @@ impl JointStateStream {
             Ok(index)
         })
     }
+}
+
+/// Fills `out` with the joints `order` of `m`, a message of `n` joints; an array left empty
+/// (a ROS message without efforts, say) stays empty.
+fn select(
+    m: &JointStateMsg,
+    n: usize,
+    order: &[usize],
+    out: &mut JointStateMsg,
+) -> Result<(), String> {
+    out.timestamp = m.timestamp;
+    out.t = m.t;
+    for (k, (v, o)) in m.arrays().into_iter().zip(out.arrays_mut()).enumerate() {
+        o.clear();
+        if v.is_empty() {
+            continue;
+        }
+        if v.len() != n {
+            return Err(format!(
+                "{} has {} values for the recording's {n} joints",
+                JointStateMsg::ARRAY_NAMES[k],
+                v.len()
+            ));
+        }
+        o.extend(order.iter().map(|&i| v[i]));
+    }
+    Ok(())
 }

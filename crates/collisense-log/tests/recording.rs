@@ -839,3 +839,85 @@ fn a_damaged_chunk_is_an_error_and_a_zero_tail_keeps_the_exact_prefix() {
     assert!(r.truncated && k > 0 && k < 2000, "{k} joint states");
     assert!(r.joint_states[..] == w.js[..k], "the prefix is exact");
 }
+
+/// `select_joints` hands out the joints asked for, in that order, from a finished file (read
+/// chunk by chunk) and from a cut one (read whole) alike; a recording's extra joints are left
+/// out, an empty array stays empty, and a joint the recording lacks or an array of the wrong
+/// length is an error that names it.
+#[test]
+fn streamed_joint_states_come_in_the_order_asked_for() {
+    let dir = tempfile::tempdir().unwrap();
+    let recorded: Vec<String> = ["wrist", "gripper", "shoulder", "elbow"]
+        .map(String::from)
+        .to_vec();
+    let wanted: Vec<String> = ["shoulder", "elbow", "wrist"].map(String::from).to_vec();
+    let mut g = Lcg(11);
+    let finished = dir.path().join("finished.mcap");
+    let mut rec = Recorder::create(&finished, &recorded, &RecordOptions::default()).unwrap();
+    let mut sent = Vec::new();
+    for k in 0..3000 {
+        let mut m = joint_state(k, 4, &mut g);
+        if k % 7 == 0 {
+            m.tau_m.clear();
+        }
+        rec.joint_state(&m).unwrap();
+        sent.push(m);
+    }
+    rec.flush().unwrap();
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, std::fs::read(&finished).unwrap()).unwrap();
+    rec.finish().unwrap();
+    let pick = |v: &Vec<f64>| {
+        if v.is_empty() {
+            vec![]
+        } else {
+            vec![v[2], v[3], v[0]]
+        }
+    };
+    for path in [&finished, &cut] {
+        let mut s = JointStateStream::open(path).unwrap();
+        s.select_joints(&wanted).unwrap();
+        assert_eq!(s.info.joint_names, wanted);
+        let mut seen = 0;
+        s.for_each(|k, m| {
+            let e = &sent[k];
+            assert_eq!(m.timestamp, e.timestamp);
+            for (a, b) in m.arrays().into_iter().zip(e.arrays()) {
+                assert_eq!(*a, pick(b), "{}: message {k}", path.display());
+            }
+            seen += 1;
+            true
+        })
+        .unwrap();
+        assert!(seen > 0, "{}: no message", path.display());
+        let mut s = JointStateStream::open(path).unwrap();
+        let e = s
+            .select_joints(&["shoulder".into(), "hip".into()])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("\"hip\"") && e.contains("gripper"), "{e}");
+    }
+    // The same order as the recording's: every joint as it was.
+    let mut s = JointStateStream::open(&finished).unwrap();
+    s.select_joints(&recorded).unwrap();
+    let n = s.for_each(|k, m| *m == sent[k]).unwrap();
+    assert_eq!(n, sent.len());
+    // A message with three velocities for four joints.
+    let short = dir.path().join("short.mcap");
+    let mut rec = Recorder::create(&short, &recorded, &RecordOptions::default()).unwrap();
+    for (k, m) in sent.iter().take(10).enumerate() {
+        let mut m = m.clone();
+        if k == 4 {
+            m.qd.pop();
+        }
+        rec.joint_state(&m).unwrap();
+    }
+    rec.finish().unwrap();
+    let mut s = JointStateStream::open(&short).unwrap();
+    s.select_joints(&wanted).unwrap();
+    let e = s.for_each(|_, _| true).unwrap_err().to_string();
+    assert!(
+        e.contains("message 4") && e.contains("qd has 3 values for the recording's 4 joints"),
+        "{e}"
+    );
+}
