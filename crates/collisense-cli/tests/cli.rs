@@ -782,3 +782,136 @@ fn replay_and_calibrate_take_the_robots_joints_in_any_recorded_order() {
         assert_eq!(e.lines().count(), 1, "{cmd}: {e}");
     }
 }
+
+/// What replay and calibrate could not do, they say: a recording cut short is replayed and
+/// calibrated on what it holds, with a warning; a monitor without thresholds reports
+/// "detection off", not "no collision"; recordings of two robots are not calibrated together.
+#[test]
+fn replay_and_calibrate_say_what_they_could_not_do() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let d = dir.path();
+    let sc = scenario_with(d, 1.0);
+    let rec = d.join("run.mcap");
+    let o = bin()
+        .args(["--quiet", "simulate", "--scenario"])
+        .arg(&sc)
+        .arg("--out")
+        .arg(&rec)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let monitors = d.join("monitors.toml");
+    std::fs::write(&monitors, MONITORS).expect("write");
+    let run = |args: &[&std::ffi::OsStr]| bin().args(args).output().expect("run");
+    let os = |p: &Path| p.as_os_str().to_owned();
+    // 1. Cut at 60 %: no summary, yet most samples are there.
+    let bytes = std::fs::read(&rec).expect("read");
+    let cut = d.join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 3 / 5]).expect("write");
+    let held = collisense_log::read(&cut).expect("cut");
+    assert!(held.truncated && !held.joint_states.is_empty());
+    let cal = d.join("cal.toml");
+    for (cmd, extra) in [
+        ("replay", vec![]),
+        ("calibrate", vec!["--out".into(), os(&cal)]),
+    ] {
+        let mut args = vec![
+            std::ffi::OsString::from("--json"),
+            cmd.into(),
+            os(&cut),
+            "--monitors".into(),
+            os(&monitors),
+        ];
+        args.extend(extra);
+        let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+        let o = run(&args);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{cmd}: {e}");
+        assert!(
+            e.contains("cut.mcap is cut short (not finished)"),
+            "{cmd} gives no warning: {e}"
+        );
+        if cmd == "replay" {
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+            assert_eq!(v["truncated"], true, "{v}");
+            assert_eq!(v["samples"], held.joint_states.len(), "{v}");
+        }
+    }
+    // The finished file: no warning.
+    let o = run(&[
+        "replay".as_ref(),
+        &os(&rec),
+        "--monitors".as_ref(),
+        &os(&monitors),
+    ]);
+    assert!(o.status.success());
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("cut short"));
+    // 2. MONITORS gives the energy observer no thresholds: its verdict says detection is off,
+    // the momentum observer's is one; with calibrated thresholds, both are verdicts.
+    let out = String::from_utf8_lossy(&o.stdout);
+    let verdict = |out: &str, name: &str| -> String {
+        out.lines()
+            .find(|l| l.trim_start().starts_with(name))
+            .unwrap_or_else(|| panic!("no line for {name}: {out}"))
+            .to_owned()
+    };
+    assert!(verdict(&out, "momentum").ends_with(" s"), "{out}");
+    assert!(
+        verdict(&out, "energy").ends_with("detection off (no thresholds)"),
+        "{out}"
+    );
+    let o = run(&[
+        "replay".as_ref(),
+        &os(&rec),
+        "--monitors".as_ref(),
+        &os(&monitors),
+        "--thresholds".as_ref(),
+        &os(&cal),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(!out.contains("detection off"), "{out}");
+    let energy = verdict(&out, "energy");
+    assert!(
+        energy.ends_with("no collision") || energy.contains("collision at"),
+        "{out}"
+    );
+    // 3. The same motion recorded as another robot's: not calibrated with the first.
+    let before = collisense_log::read(&rec).expect("recording");
+    let other = d.join("other.mcap");
+    let mut w = collisense_log::Recorder::create(
+        &other,
+        &(1..=7)
+            .map(|i| format!("panda_joint{i}"))
+            .collect::<Vec<_>>(),
+        &collisense_log::RecordOptions {
+            robot: collisense_log::RobotSource::from_files(
+                &repo().join("assets/robots/panda.urdf"),
+                Some(&repo().join("assets/robots/panda.profile.toml")),
+            ),
+            ..Default::default()
+        },
+    )
+    .expect("create");
+    for m in &before.joint_states {
+        w.joint_state(m).expect("write");
+    }
+    w.finish().expect("finish");
+    let o = run(&[
+        "calibrate".as_ref(),
+        &os(&rec),
+        &os(&other),
+        "--monitors".as_ref(),
+        &os(&monitors),
+        "--out".as_ref(),
+        &os(&d.join("mixed.toml")),
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("other.mcap: joints [\"panda_joint1\"")
+            && e.contains("calibrate one robot at a time"),
+        "{e}"
+    );
+    assert!(!d.join("mixed.toml").exists());
+}

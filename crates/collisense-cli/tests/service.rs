@@ -233,7 +233,8 @@ fn serve_answers_every_sample_of_a_robot_and_isolates_the_hit_link() {
 fn serve_survives_bad_samples_gaps_and_a_killed_publisher() {
     let dir = tempfile::tempdir().unwrap();
     let service = prefix("faults");
-    let mut serve = start_serve(&service, dir.path(), &[]);
+    let mcap = dir.path().join("faults.mcap");
+    let mut serve = start_serve(&service, dir.path(), &["--record", mcap.to_str().unwrap()]);
     let names = Names::new(&service);
     let node = ipc::node("cs-test-faults").unwrap();
     let sub = MonitorSubscriber::open(&node, &names).unwrap();
@@ -356,6 +357,35 @@ fn serve_survives_bad_samples_gaps_and_a_killed_publisher() {
     ] {
         assert!(log.contains(word), "the log does not say {word}:\n{log}");
     }
+    // The recording reads back (its time never goes back): every sample but those older than
+    // the last recorded (the reordered one, and the first publisher's first samples, which
+    // it stamped before the test's last hand-sent one), and a note that counts them.
+    let rec = collisense_log::read(&mcap).unwrap();
+    assert!(!rec.truncated);
+    assert_eq!(summary["recording_dropped"], 0, "{summary}");
+    let notes: Vec<&str> = rec
+        .events
+        .iter()
+        .filter(|e| e.kind == "note")
+        .map(|e| e.text.as_str())
+        .collect();
+    assert_eq!(notes.len(), 1, "{:?}", rec.events);
+    let skipped: u64 = notes[0]
+        .split(' ')
+        .next()
+        .and_then(|n| n.parse().ok())
+        .expect("a count");
+    assert!(
+        notes[0].ends_with("older than the last recorded one were not recorded")
+            || notes[0] == "1 sample older than the last recorded one was not recorded",
+        "{}",
+        notes[0]
+    );
+    assert!(skipped >= 1, "the reordered sample is not recorded");
+    assert_eq!(
+        rec.joint_states.len() as u64 + skipped,
+        summary["received"].as_u64().unwrap()
+    );
 }
 
 #[test]

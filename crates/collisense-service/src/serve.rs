@@ -135,9 +135,13 @@ fn start_recorder(
                     timestamp: Stamp::from_secs(last_t.max(0.0)),
                     kind: "note".into(),
                     monitor: None,
-                    text: format!(
-                        "{skipped} samples older than the last recorded one were not recorded"
-                    ),
+                    text: if skipped == 1 {
+                        "1 sample older than the last recorded one was not recorded".into()
+                    } else {
+                        format!(
+                            "{skipped} samples older than the last recorded one were not recorded"
+                        )
+                    },
                 })
                 .map_err(|e| e.to_string())?;
             }
