@@ -24,6 +24,6 @@ for enc in json cdr; do
     fi
     ls -l "$f" | awk '{printf "%s: %.0f MB\n", $9, $5 / 1e6}'
     for _ in 1 2 3; do
-        "$bin" replay "$f" --monitors "$dir/momentum_observer.toml" | head -1
+        "$bin" replay "$f" --monitors "$dir/momentum_observer.toml" | sed -n 1p
     done
 done

@@ -273,9 +273,20 @@ impl Ui {
     }
     fn say(&self, s: &str) {
         if !self.quiet && !self.json {
-            println!("{s}");
+            out(s);
         }
     }
+}
+
+/// A line on stdout; a closed pipe (`| head -1`) is not an error.
+fn out(s: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stdout().lock(), "{s}");
+}
+
+/// The result as JSON on stdout.
+fn print_json(v: &serde_json::Value) {
+    out(&v.to_string());
 }
 
 /// SIGINT / SIGTERM: finish the recording, then stop.
@@ -1319,22 +1330,22 @@ fn demo(ui: &Ui, out: &Path) -> Result<serde_json::Value, Failure> {
     )
     .map_err(|e| runtime(format!("{}: {e}", png.display())))?;
     if !ui.quiet && !ui.json {
-        println!(
+        ui.say(&format!(
             "collisense demo: {} ({} joints, flexible), every Sec. VII-B effect on; first contact {} on {}, {:.2} s simulated in {wall:.2} s",
             robot.name,
             n,
             first_contact.map_or("none".into(), |t| format!("{t:.3} s")),
             contact_link.clone().unwrap_or_else(|| "-".into()),
             sc.duration
+        ));
+        ui.say(
+            "| method | detected | delay [ms] | isolated link | wrench error [N] | false positives |",
         );
-        println!(
-            "| method | detected | delay [ms] | isolated link | wrench error [N] | false positives |"
-        );
-        println!("|---|---|---|---|---|---|");
+        ui.say("|---|---|---|---|---|---|");
         for r in &rows {
             let f =
                 |k: &str, p: usize| r[k].as_f64().map_or("-".to_owned(), |v| format!("{v:.p$}"));
-            println!(
+            ui.say(&format!(
                 "| {} | {} | {} | {} | {} | {} |",
                 r["method"].as_str().unwrap_or(""),
                 if r["detected"].as_bool().unwrap_or(false) {
@@ -1346,9 +1357,9 @@ fn demo(ui: &Ui, out: &Path) -> Result<serde_json::Value, Failure> {
                 r["isolated_link"].as_str().unwrap_or("-"),
                 f("wrench_error_n", 1),
                 r["false_positives"]
-            );
+            ));
         }
-        println!("wrote {} and {}", mcap.display(), png.display());
+        ui.say(&format!("wrote {} and {}", mcap.display(), png.display()));
     }
     Ok(
         serde_json::json!({"robot": robot.name, "first_contact_s": first_contact, "contact_link": contact_link, "monitors": rows, "mcap": mcap.display().to_string(), "png": png.display().to_string(), "wall_s": wall}),
@@ -1437,7 +1448,7 @@ fn main() -> ExitCode {
     match result {
         Ok(v) => {
             if cli.json {
-                println!("{v}");
+                print_json(&v);
             }
             ExitCode::SUCCESS
         }

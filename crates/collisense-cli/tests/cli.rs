@@ -915,3 +915,26 @@ fn replay_and_calibrate_say_what_they_could_not_do() {
     );
     assert!(!d.join("mixed.toml").exists());
 }
+
+/// A reader that goes away (`collisense demo | head -1`) does not crash the command: it
+/// finishes its work and exits 0, where println! on the closed pipe exited 101.
+#[test]
+fn a_closed_stdout_is_not_a_crash() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let mut child = bin()
+        .args(["demo", "--out"])
+        .arg(dir.path())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run");
+    drop(child.stdout.take());
+    let o = child.wait_with_output().expect("wait");
+    assert!(
+        o.status.success(),
+        "{:?}: {}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(dir.path().join("demo.png").exists());
+}
