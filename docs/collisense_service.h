@@ -69,9 +69,14 @@ typedef struct collisense_joint_state {
 #define COLLISENSE_STATUS_GAP               (1u << 4) /* `gap` cycles missed before it */
 #define COLLISENSE_STATUS_DUPLICATE         (1u << 5) /* same seq again: not processed */
 #define COLLISENSE_STATUS_REORDERED         (1u << 6) /* older than the last: not processed */
-#define COLLISENSE_STATUS_RESTARTED         (1u << 7) /* publisher restarted: observer re-initialised */
+#define COLLISENSE_STATUS_RESTARTED         (1u << 7) /* stream restarted (new publisher, seq counting
+                                                         again, time jump > max_gap_ms): observer
+                                                         re-initialised, a latched collision kept */
 #define COLLISENSE_STATUS_RECORDING_DROPPED (1u << 8) /* the MCAP recorder dropped samples */
 #define COLLISENSE_STATUS_MISSING_FIELDS    (1u << 9) /* refused: q, qd or a torque missing */
+#define COLLISENSE_STATUS_REPLACED          (1u << 10) /* refused: from a publisher a newer one replaced */
+/* A refused sample's answer: residual NaN, has_wrench = has_point = 0, the detection fields
+ * those of the last good answer. */
 
 #define COLLISENSE_EVENT_COLLISION 1
 

@@ -162,6 +162,9 @@ enum Command {
         /// Record inputs and outputs to this MCAP file (overrides the config's `record`).
         #[arg(long)]
         record: Option<PathBuf>,
+        /// Record nothing, whatever the config's `record` says.
+        #[arg(long, conflicts_with = "record")]
+        no_record: bool,
         /// Answer with a bare echo (no computation): the transport's own latency.
         #[arg(long)]
         echo: bool,
@@ -1419,8 +1422,15 @@ fn main() -> ExitCode {
             config,
             service,
             record,
+            no_record,
             echo,
-        } => service::serve(&ui, config, service.as_deref(), record.as_deref(), *echo),
+        } => service::serve(
+            &ui,
+            config,
+            service.as_deref(),
+            service::Recording::from_args(record.as_deref(), *no_record),
+            *echo,
+        ),
         Command::Robot {
             scenario,
             service,

@@ -17,10 +17,32 @@ use collisense_sim::experiments::{Panel, Series};
 
 use crate::{Failure, Ui, load_scenario, runtime, stop_flag, usage};
 
+/// Where `serve` records: as its configuration says, to another file, or nowhere.
+#[derive(Clone, Copy, Debug)]
+pub enum Recording<'a> {
+    /// The configuration's `record`.
+    AsConfigured,
+    /// This file.
+    To(&'a Path),
+    /// Nowhere.
+    Off,
+}
+
+impl<'a> Recording<'a> {
+    /// From `--record FILE` and `--no-record`.
+    pub fn from_args(record: Option<&'a Path>, no_record: bool) -> Self {
+        match (record, no_record) {
+            (_, true) => Recording::Off,
+            (Some(p), false) => Recording::To(p),
+            (None, false) => Recording::AsConfigured,
+        }
+    }
+}
+
 fn load_config(
     path: &Path,
     service: Option<&str>,
-    record: Option<&Path>,
+    record: Recording,
 ) -> Result<(ServeConfig, String), Failure> {
     let mut cfg = ServeConfig::from_file(path)?;
     if let Some(s) = service {
@@ -30,8 +52,10 @@ fn load_config(
         }
         cfg.service = s.to_owned();
     }
-    if let Some(r) = record {
-        cfg.record = Some(r.to_owned());
+    match record {
+        Recording::AsConfigured => {}
+        Recording::To(p) => cfg.record = Some(p.to_owned()),
+        Recording::Off => cfg.record = None,
     }
     Ok((cfg, path.display().to_string()))
 }
@@ -41,7 +65,7 @@ pub fn serve(
     ui: &Ui,
     config: &Path,
     service: Option<&str>,
-    record: Option<&Path>,
+    record: Recording,
     echo: bool,
 ) -> Result<serde_json::Value, Failure> {
     let (cfg, file) = load_config(config, service, record)?;
@@ -61,7 +85,7 @@ pub fn serve(
         serve::ServeError::Load(e) => Failure::from(e),
         other => runtime(other.to_string()),
     })?;
-    Ok(serde_json::json!({
+    let summary = serde_json::json!({
         "service": cfg.service,
         "mode": if echo { "echo" } else { "monitor" },
         "seconds": s.seconds,
@@ -76,7 +100,18 @@ pub fn serve(
         "send_errors": s.send_errors,
         "recording_dropped": s.recording_dropped,
         "recording": s.recording.map(|p| p.display().to_string()),
-    }))
+        "recording_error": s.recording_error,
+    });
+    match &s.recording_error {
+        // The run's summary still goes out; the exit status says the recording failed.
+        Some(e) => {
+            if ui.json {
+                crate::print_json(&summary);
+            }
+            Err(runtime(format!("serve: recording: {e}")))
+        }
+        None => Ok(summary),
+    }
 }
 
 /// `collisense robot`: plays a scenario in real time and publishes its measured joint states.
@@ -213,9 +248,10 @@ impl ServeChild {
     fn start(config: &Path, service: &str, echo: bool) -> Result<Self, Failure> {
         let exe = std::env::current_exe().map_err(|e| runtime(e.to_string()))?;
         let mut cmd = Command::new(exe);
+        // Measured without a recorder, and never over the configuration's recording.
         cmd.args(["--quiet", "--json", "serve", "--config"])
             .arg(config)
-            .args(["--service", service]);
+            .args(["--service", service, "--no-record"]);
         if echo {
             cmd.arg("--echo");
         }
@@ -267,6 +303,9 @@ fn row(s: &Stats, what: &str) -> String {
     )
 }
 
+/// The most samples one latency run may send (16 bytes of bookkeeping each).
+const MAX_LATENCY_SAMPLES: f64 = 1e8;
+
 /// `collisense latency`: the round trip of `serve` against a bare iceoryx2 echo, in one run;
 /// then the rates it holds with zero loss.
 pub fn latency(
@@ -278,12 +317,20 @@ pub fn latency(
     rate_seconds: f64,
     out: Option<&Path>,
 ) -> Result<serde_json::Value, Failure> {
-    if !(seconds > 0.0 && rate > 0.0 && rate_seconds > 0.0) || rates.iter().any(|r| !(*r > 0.0)) {
+    let ok = |x: f64| x.is_finite() && x > 0.0;
+    if !(ok(seconds) && ok(rate) && ok(rate_seconds) && rates.iter().all(|r| ok(*r))) {
         return Err(usage(
-            "--seconds, --rate, --rates and --rate-seconds must be > 0",
+            "--seconds, --rate, --rates and --rate-seconds must be finite and > 0",
         ));
     }
-    let (cfg, _) = load_config(config, None, None)?;
+    // Each run keeps two numbers per sample.
+    let longest = (seconds * rate).max(rates.iter().fold(0.0, |m, r| m.max(r * rate_seconds)));
+    if longest > MAX_LATENCY_SAMPLES {
+        return Err(usage(format!(
+            "a run of {longest:.3e} samples (--seconds x --rate, --rate-seconds x --rates): at most {MAX_LATENCY_SAMPLES:.0e}"
+        )));
+    }
+    let (cfg, _) = load_config(config, None, Recording::Off)?;
     let robot = cfg.load_robot()?;
     let stop = stop_flag();
     let prefix = format!("collisense_latency_{}", std::process::id());

@@ -266,13 +266,16 @@ fn serve_survives_bad_samples_gaps_and_a_killed_publisher() {
     for k in 109..200 {
         send(k, k, &|_| {});
     }
+    // a sample stamped 10 s ahead: taken as a restart, and everything the robots below
+    // stamp before it is too old for the recording
+    send(200, 10_000, &|_| {});
     let mut answers = Vec::new();
     let mut events = Vec::new();
     collect(
         &sub,
         &mut answers,
         &mut events,
-        |a| a.len() >= 197,
+        |a| a.len() >= 198,
         Duration::from_secs(10),
     );
     let by = |seq: u64| -> Vec<u32> {
@@ -357,33 +360,40 @@ fn serve_survives_bad_samples_gaps_and_a_killed_publisher() {
     ] {
         assert!(log.contains(word), "the log does not say {word}:\n{log}");
     }
-    // The recording reads back (its time never goes back): every sample but those older than
-    // the last recorded (the reordered one, and the first publisher's first samples, which
-    // it stamped before the test's last hand-sent one), and a note that counts them.
+    // The recording reads back (its time never goes back): the samples the monitor took,
+    // but for those older than the last recorded (the robots' first ones, stamped before
+    // the sample 10 s ahead), which a note counts; and an event for each refused sample.
     let rec = collisense_log::read(&mcap).unwrap();
     assert!(!rec.truncated);
     assert_eq!(summary["recording_dropped"], 0, "{summary}");
-    let notes: Vec<&str> = rec
-        .events
-        .iter()
-        .filter(|e| e.kind == "note")
-        .map(|e| e.text.as_str())
-        .collect();
+    let of = |kind: &str| -> Vec<&str> {
+        rec.events
+            .iter()
+            .filter(|e| e.kind == kind)
+            .map(|e| e.text.as_str())
+            .collect()
+    };
+    let notes = of("note");
     assert_eq!(notes.len(), 1, "{:?}", rec.events);
+    assert!(
+        notes[0].ends_with(" samples older than the last recorded one were not recorded"),
+        "{}",
+        notes[0]
+    );
     let skipped: u64 = notes[0]
         .split(' ')
         .next()
         .and_then(|n| n.parse().ok())
         .expect("a count");
+    assert!(skipped >= 300, "{skipped} skipped");
+    let refused = of("refused");
+    assert_eq!(refused.len(), 5, "{refused:?}");
     assert!(
-        notes[0].ends_with("older than the last recorded one were not recorded")
-            || notes[0] == "1 sample older than the last recorded one was not recorded",
-        "{}",
-        notes[0]
+        refused.iter().any(|t| t.starts_with("seq 104: reordered")),
+        "{refused:?}"
     );
-    assert!(skipped >= 1, "the reordered sample is not recorded");
     assert_eq!(
-        rec.joint_states.len() as u64 + skipped,
+        rec.joint_states.len() as u64 + skipped + refused.len() as u64,
         summary["received"].as_u64().unwrap()
     );
 }
@@ -440,9 +450,34 @@ fn bad_service_configurations_exit_2_naming_the_file() {
 #[test]
 fn latency_runs_echo_and_serve_and_the_rate_ramp() {
     let dir = tempfile::tempdir().unwrap();
+    // A configuration that records: latency measures without the recorder, and leaves the
+    // recording alone.
+    let kept = dir.path().join("kept.mcap");
+    std::fs::write(&kept, b"the user's recording").unwrap();
+    let assets = root().join("assets");
+    let cfg = dir.path().join("recording.toml");
+    std::fs::write(
+        &cfg,
+        std::fs::read_to_string(config())
+            .unwrap()
+            .replace(
+                "\"../robots/lwr4.urdf\"",
+                &format!("\"{}\"", assets.join("robots/lwr4.urdf").display()),
+            )
+            .replace(
+                "\"lwr4_demo_thresholds.toml\"",
+                &format!(
+                    "\"{}\"\nrecord = \"{}\"",
+                    assets.join("service/lwr4_demo_thresholds.toml").display(),
+                    kept.display()
+                ),
+            ),
+    )
+    .unwrap();
+    assert!(std::fs::read_to_string(&cfg).unwrap().contains("record = "));
     let out = Command::new(EXE)
         .args(["--quiet", "--json", "latency", "--config"])
-        .arg(config())
+        .arg(&cfg)
         .args([
             "--seconds",
             "2",
@@ -475,4 +510,126 @@ fn latency_runs_echo_and_serve_and_the_rate_ramp() {
             .unwrap()
             .contains("bare iceoryx2 echo")
     );
+    assert_eq!(std::fs::read(&kept).unwrap(), b"the user's recording");
+    // Runs that cannot end, or would not fit in memory, are refused before any starts.
+    for args in [["--seconds", "inf"], ["--rate", "nan"], ["--rate", "1e9"]] {
+        let o = Command::new(EXE)
+            .args(["latency", "--config"])
+            .arg(config())
+            .args(args)
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(
+            e.contains("--seconds") || e.contains("at most"),
+            "{args:?}: {e}"
+        );
+    }
+}
+
+/// `serve --record` records the joint state the monitor stepped on: the arrays a controller
+/// leaves out are recorded as the monitor filled them in (not as the zeros or stale values
+/// in the message), so the recording replays to the answers the service gave; a refused
+/// sample is an event saying why.
+#[test]
+fn serve_records_what_the_monitor_took() {
+    let dir = tempfile::tempdir().unwrap();
+    let service = prefix("fed");
+    let mcap = dir.path().join("fed.mcap");
+    let serve = start_serve(&service, dir.path(), &["--record", mcap.to_str().unwrap()]);
+    let names = Names::new(&service);
+    let node = ipc::node("cs-test-fed").unwrap();
+    let sub = MonitorSubscriber::open(&node, &names).unwrap();
+    let publisher = JointStatePublisher::open(&node, &names).unwrap();
+    let cfg = ServeConfig::from_file(&config()).unwrap();
+    let robot = cfg.load_robot().unwrap();
+    let traj = collisense_service::latency::trajectory(&robot, 1000.0, 2.0);
+    let t0 = ipc::monotonic_ns();
+    for k in 0..300u64 {
+        let mut m = traj[k as usize % traj.len()];
+        m.seq = k;
+        m.stamp_ns = t0 + k * 1_000_000;
+        // a rigid arm's controller: no motor side
+        m.fields = collisense_service::messages::fields::Q
+            | collisense_service::messages::fields::QD
+            | collisense_service::messages::fields::TAU_J;
+        m.theta = [99.0; 16];
+        m.theta_dot = [99.0; 16];
+        m.tau_m = [99.0; 16];
+        if k == 100 {
+            m.q[1] = f64::NAN;
+        }
+        if k == 200 {
+            m.dof = 3;
+        }
+        publisher.publish(&m).unwrap();
+        std::thread::sleep(Duration::from_micros(300));
+    }
+    let mut answers = Vec::new();
+    collect(
+        &sub,
+        &mut answers,
+        &mut Vec::new(),
+        |a| a.len() >= 300,
+        Duration::from_secs(10),
+    );
+    let (summary, _) = serve.stop();
+    assert_eq!(summary["refused"], 2, "{summary}");
+    let rec = collisense_log::read(&mcap).unwrap();
+    assert_eq!(rec.joint_states.len(), 298);
+    for s in &rec.joint_states {
+        assert_eq!(s.theta, s.q);
+        assert_eq!(s.theta_dot, s.qd);
+        assert_eq!(s.tau_m, s.tau_j);
+    }
+    let refused: Vec<&str> = rec
+        .events
+        .iter()
+        .filter(|e| e.kind == "refused")
+        .map(|e| e.text.as_str())
+        .collect();
+    assert_eq!(refused.len(), 2, "{:?}", rec.events);
+    assert!(
+        refused[0].starts_with("seq 100: non_finite"),
+        "{}",
+        refused[0]
+    );
+    assert!(
+        refused[1].starts_with("seq 200: wrong_dof"),
+        "{}",
+        refused[1]
+    );
+    // Replayed through the same monitor, the recording gives the service's answers.
+    let file = config().display().to_string();
+    let mcfg = cfg.monitor_config(&file, robot.model.dof()).unwrap();
+    let mut mon = collisense_model::monitors::Monitor::new(&robot, &mcfg, &file, 0).unwrap();
+    let mut ws = collisense_core::Workspace::new();
+    let surfaces = robot.link_surfaces(true);
+    let live = &rec.monitors["momentum_observer"];
+    assert_eq!(live.len(), 298);
+    let n = robot.model.dof();
+    for (s, l) in rec.joint_states.iter().zip(live) {
+        let v = |x: &Vec<f64>| {
+            collisense_core::JointVector::<16>::from_fn(|i, _| if i < n { x[i] } else { 0.0 })
+        };
+        let st = collisense_core::monitor::JointState {
+            t: s.time() - rec.joint_states[0].time(),
+            q: v(&s.q),
+            qd: v(&s.qd),
+            theta: v(&s.theta),
+            theta_dot: v(&s.theta_dot),
+            tau_m: v(&s.tau_m),
+            tau_j: v(&s.tau_j),
+            ..Default::default()
+        };
+        let o = mon.step(&robot, &mut ws, &st, &surfaces).unwrap();
+        for (a, b) in o.mu.as_slice()[..n].iter().zip(&l.residual) {
+            assert!(
+                (a - b).abs() < 1e-9,
+                "t = {}: {a} replayed, {b} live",
+                s.time()
+            );
+        }
+    }
 }

@@ -100,20 +100,33 @@ pub mod status {
     pub const DUPLICATE: u32 = 1 << 5;
     /// Older than the previous sample: answered, not processed.
     pub const REORDERED: u32 = 1 << 6;
-    /// The publisher restarted (its `seq` went back, a new publisher appeared, or the input
-    /// was silent longer than `max_gap_ms`): the observer was re-initialised on this sample.
+    /// The stream started again on this sample, and the observer was re-initialised: a new
+    /// publisher appeared, `seq` went back while time went on, or time jumped by more than
+    /// `max_gap_ms` either way (a silence, or a bad stamp) since the last sample taken.
+    /// A latched collision stays latched, with its stamp.
     pub const RESTARTED: u32 = 1 << 7;
     /// The MCAP recorder could not keep up and dropped samples (the loop never waits for it).
     pub const RECORDING_DROPPED: u32 = 1 << 8;
     /// The sample lacks a required array (`q`, `qd`, or a torque).
     pub const MISSING_FIELDS: u32 = 1 << 9;
-    /// The answer is not a fresh estimate (any of the refusals above).
-    pub const REFUSED: u32 =
-        NON_FINITE | OUT_OF_RANGE | WRONG_DOF | BAD_TIME | DUPLICATE | REORDERED | MISSING_FIELDS;
+    /// The sample comes from a publisher a newer one replaced (a controller being
+    /// restarted briefly runs twice): answered, not processed.
+    pub const REPLACED: u32 = 1 << 10;
+    /// The answer is not a fresh estimate (any of the refusals above): its residual is NaN,
+    /// `has_wrench` and `has_point` are 0, and its detection fields are the last good
+    /// answer's.
+    pub const REFUSED: u32 = NON_FINITE
+        | OUT_OF_RANGE
+        | WRONG_DOF
+        | BAD_TIME
+        | DUPLICATE
+        | REORDERED
+        | MISSING_FIELDS
+        | REPLACED;
 
     /// Names of the set bits, for logs.
     pub fn names(s: u32) -> Vec<&'static str> {
-        const ALL: [(u32, &str); 10] = [
+        const ALL: [(u32, &str); 11] = [
             (NON_FINITE, "non_finite"),
             (OUT_OF_RANGE, "out_of_range"),
             (WRONG_DOF, "wrong_dof"),
@@ -124,6 +137,7 @@ pub mod status {
             (RESTARTED, "restarted"),
             (RECORDING_DROPPED, "recording_dropped"),
             (MISSING_FIELDS, "missing_fields"),
+            (REPLACED, "replaced"),
         ];
         ALL.iter()
             .filter(|(b, _)| s & b != 0)

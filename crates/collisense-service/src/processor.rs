@@ -11,6 +11,14 @@ use collisense_model::{LoadError, Robot};
 
 use crate::messages::{JointStateMsg, MAX_DOF, MonitorMsg, fields, status};
 
+/// A refused answer: no residual, wrench or point; the detection fields as they were.
+fn refuse(answer: &mut MonitorMsg) {
+    answer.residual = [f64::NAN; MAX_DOF];
+    answer.new_collision = 0;
+    answer.has_wrench = 0;
+    answer.has_point = 0;
+}
+
 /// `seq` going back by more than this is a restarted publisher, not a reordered sample.
 pub const REORDER_WINDOW: u64 = 64;
 
@@ -33,13 +41,17 @@ pub struct Counters {
     pub detections: u64,
 }
 
-/// One processed sample: the answer, and why it was refused (for the log).
+/// One processed sample: the answer, why it was refused (for the log), and the joint state
+/// the monitor took (for the recording).
 #[derive(Clone, Copy, Debug)]
 pub struct Answer {
     /// The message to publish.
     pub msg: MonitorMsg,
     /// The monitor's refusal, if it refused the sample.
     pub error: Option<SampleError>,
+    /// The joint state the monitor stepped on, missing arrays filled in as the `fields` bits
+    /// say; `None` for a refused sample.
+    pub state: Option<JointState<MAX_DOF>>,
 }
 
 /// The monitor with the sequence and time bookkeeping of a stream of joint states.
@@ -49,8 +61,12 @@ pub struct Processor {
     monitor: Monitor<MAX_DOF>,
     surfaces: Vec<LinkSurface>,
     last_seq: Option<u64>,
+    /// The stamp of the last sample the monitor took.
     last_stamp_ns: u64,
     epoch_ns: u64,
+    /// The latched collision's first crossing on the monotonic clock (0: none), kept apart
+    /// from the stream's epoch, which a restart moves.
+    collision_stamp_ns: u64,
     max_gap_ns: u64,
     last_answer: MonitorMsg,
     /// Counters since the start.
@@ -82,6 +98,7 @@ impl Processor {
             last_seq: None,
             last_stamp_ns: 0,
             epoch_ns: 0,
+            collision_stamp_ns: 0,
             max_gap_ns: (max_gap_ms * 1e6) as u64,
             last_answer,
             counters: Counters::default(),
@@ -104,6 +121,7 @@ impl Processor {
         self.last_answer.collision = 0;
         self.last_answer.collision_joints = 0;
         self.last_answer.collision_stamp_ns = 0;
+        self.collision_stamp_ns = 0;
     }
 
     /// Forgets the stream: the next sample starts a new one (a publisher that went away).
@@ -119,12 +137,17 @@ impl Processor {
         let mut st = 0u32;
         let mut gap = 0u64;
         // The sequence: duplicates and reordered samples are answered but not processed; a
-        // big step back, a new publisher or a long silence is a restart.
+        // big step back, a new publisher, seq counting again while time goes on, or a jump
+        // of time either way longer than max_gap (a silence, or one bad stamp) is a restart.
+        // Time is measured against the last sample the monitor took, so a refused sample's
+        // stamp cannot hold the stream back.
         let restart = match self.last_seq {
             None => true,
             Some(last) => {
-                let silent = m.stamp_ns.saturating_sub(self.last_stamp_ns) > self.max_gap_ns;
-                if new_publisher || (m.seq < last && last - m.seq > REORDER_WINDOW) || silent {
+                let jumped = m.stamp_ns.abs_diff(self.last_stamp_ns) > self.max_gap_ns;
+                let recounted = m.seq < last && m.stamp_ns > self.last_stamp_ns;
+                let far_back = m.seq < last && last - m.seq > REORDER_WINDOW;
+                if new_publisher || far_back || recounted || jumped {
                     true
                 } else if m.seq == last {
                     st |= status::DUPLICATE;
@@ -149,7 +172,7 @@ impl Processor {
             self.epoch_ns = m.stamp_ns;
         } else if gap > 0 {
             st |= status::GAP;
-            self.counters.missed += gap;
+            self.counters.missed = self.counters.missed.saturating_add(gap);
         }
         if m.dof as usize != n {
             st |= status::WRONG_DOF;
@@ -162,12 +185,13 @@ impl Processor {
         // counts cycles that never arrived.
         if st & (status::DUPLICATE | status::REORDERED) == 0 {
             self.last_seq = Some(m.seq);
-            self.last_stamp_ns = m.stamp_ns;
         }
         let mut error = None;
         let mut answer = self.last_answer;
+        let mut state = None;
         if st & status::REFUSED == 0 {
             let s = self.joint_state(m, n);
+            state = Some(s);
             match self
                 .monitor
                 .step(&self.robot, &mut self.ws, &s, &self.surfaces)
@@ -189,8 +213,10 @@ impl Processor {
         }
         if st & status::REFUSED != 0 {
             self.counters.refused += 1;
-            answer.residual = [f64::NAN; MAX_DOF];
-            answer.new_collision = 0;
+            refuse(&mut answer);
+            state = None;
+        } else {
+            self.last_stamp_ns = m.stamp_ns;
         }
         answer.seq = m.seq;
         answer.stamp_ns = m.stamp_ns;
@@ -205,7 +231,32 @@ impl Processor {
         if st & status::REFUSED == 0 {
             self.last_answer = answer;
         }
-        Answer { msg: answer, error }
+        Answer {
+            msg: answer,
+            error,
+            state,
+        }
+    }
+
+    /// Answers a sample of a publisher a newer one replaced ([`status::REPLACED`]) without
+    /// processing it or counting it in the stream's sequence.
+    pub fn replaced(&mut self, m: &JointStateMsg) -> Answer {
+        self.counters.received += 1;
+        self.counters.refused += 1;
+        let mut answer = self.last_answer;
+        refuse(&mut answer);
+        answer.seq = m.seq;
+        answer.stamp_ns = m.stamp_ns;
+        answer.gap = 0;
+        answer.status = status::REPLACED;
+        answer.received = self.counters.received;
+        answer.refused = self.counters.refused;
+        answer.missed = self.counters.missed;
+        Answer {
+            msg: answer,
+            error: None,
+            state: None,
+        }
     }
 
     fn joint_state(&self, m: &JointStateMsg, n: usize) -> JointState<MAX_DOF> {
@@ -248,7 +299,7 @@ impl Processor {
     }
 
     fn fill(
-        &self,
+        &mut self,
         a: &mut MonitorMsg,
         out: &collisense_model::monitors::MonitorOutput<MAX_DOF>,
         n: usize,
@@ -271,9 +322,12 @@ impl Processor {
                 a.contact = d.contact as u8;
                 a.collision_joints = mask(&d.collision_joints);
                 a.contact_joints = mask(&d.contact_joints);
-                a.collision_stamp_ns = d
-                    .collision_time
-                    .map_or(0, |t| self.epoch_ns.wrapping_add((t * 1e9).round() as u64));
+                self.collision_stamp_ns = match d.collision_time {
+                    Some(_) if self.collision_stamp_ns != 0 => self.collision_stamp_ns,
+                    Some(t) => self.epoch_ns.wrapping_add((t * 1e9).round() as i64 as u64),
+                    None => 0,
+                };
+                a.collision_stamp_ns = self.collision_stamp_ns;
             }
             None => {
                 a.collision = 0;
@@ -319,10 +373,77 @@ impl Processor {
                 a.point = [p.x, p.y, p.z];
             }
         }
-        if let Some(w) = &out.wrench {
+        // The wrench at `wrench_link`, unless isolation gave the contact link's.
+        if let (Some(w), 0) = (&out.wrench, a.has_wrench) {
             a.has_wrench = 1;
             a.force = [w.force.x, w.force.y, w.force.z];
             a.moment = [w.moment.x, w.moment.y, w.moment.z];
+        }
+    }
+}
+
+/// Publishers a [`Publishers`] remembers as replaced.
+pub const REPLACED_PUBLISHERS: usize = 8;
+
+/// Where a sample comes from, as [`Publishers::classify`] sees it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// The publisher the stream follows.
+    Current,
+    /// A publisher not seen before (or the first one): it takes the stream over.
+    New,
+    /// A publisher a newer one replaced while it keeps publishing (a controller that is
+    /// being restarted briefly runs twice): its sample is answered, not processed.
+    Replaced,
+}
+
+/// Which publisher the stream follows: the newest. A replaced publisher whose successor has
+/// been silent longer than `max_gap_ns` takes the stream back.
+#[derive(Clone, Debug)]
+pub struct Publishers<Id> {
+    current: Option<(Id, u64)>,
+    replaced: [Option<Id>; REPLACED_PUBLISHERS],
+    next: usize,
+    max_gap_ns: u64,
+}
+
+impl<Id: Copy + PartialEq> Publishers<Id> {
+    /// No publisher yet; `max_gap_ms` as the service's.
+    pub fn new(max_gap_ms: f64) -> Self {
+        Publishers {
+            current: None,
+            replaced: [None; REPLACED_PUBLISHERS],
+            next: 0,
+            max_gap_ns: (max_gap_ms * 1e6) as u64,
+        }
+    }
+
+    /// Classifies a sample of publisher `id` received at `now_ns` (monotonic).
+    pub fn classify(&mut self, id: Id, now_ns: u64) -> Source {
+        match self.current {
+            Some((c, _)) if c == id => {
+                self.current = Some((id, now_ns));
+                Source::Current
+            }
+            Some((c, last)) => {
+                let silent = now_ns.saturating_sub(last) > self.max_gap_ns;
+                if self.replaced.contains(&Some(id)) && !silent {
+                    return Source::Replaced;
+                }
+                self.replaced.iter_mut().for_each(|r| {
+                    if *r == Some(id) {
+                        *r = None;
+                    }
+                });
+                self.replaced[self.next] = Some(c);
+                self.next = (self.next + 1) % REPLACED_PUBLISHERS;
+                self.current = Some((id, now_ns));
+                Source::New
+            }
+            None => {
+                self.current = Some((id, now_ns));
+                Source::New
+            }
         }
     }
 }

@@ -8,12 +8,13 @@ use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use collisense_core::monitor::JointState;
 use collisense_log::{EventMsg, RecordOptions, Recorder, Stamp};
 
 use crate::config::{ServeConfig, Wait};
 use crate::ipc::{self, Names, ServicePorts};
-use crate::messages::{JointStateMsg, MonitorMsg, status};
-use crate::processor::{Counters, Processor};
+use crate::messages::{MAX_DOF, MonitorMsg, status};
+use crate::processor::{Counters, Processor, Publishers, Source};
 
 /// What the loop answers with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -40,6 +41,8 @@ pub struct Summary {
     pub seconds: f64,
     /// Where the recording went.
     pub recording: Option<PathBuf>,
+    /// Why the recording failed, if it did (the service went on without it).
+    pub recording_error: Option<String>,
 }
 
 /// A failure that stops the service before or while it runs.
@@ -80,8 +83,13 @@ impl From<collisense_model::LoadError> for ServeError {
 /// Samples the recorder may lag behind before the loop drops (and flags) samples.
 pub const RECORD_QUEUE: usize = 16_384;
 
+/// Samples taken from the input in one pass before the loop looks at the stop flag and the
+/// reset event again: a publisher faster than the monitor cannot keep them waiting.
+pub const INPUT_BATCH: usize = 512;
+
 enum Rec {
-    Sample(Box<(JointStateMsg, MonitorMsg)>),
+    /// A sample the monitor took: the joint state it stepped on, and the answer.
+    Sample(Box<(JointState<MAX_DOF>, u32, MonitorMsg)>),
     Event(EventMsg),
 }
 
@@ -115,8 +123,8 @@ fn start_recorder(
             for item in rx {
                 match item {
                     Rec::Sample(b) => {
-                        let (js, mo) = *b;
-                        let (a, b) = to_log(&js, &mo);
+                        let (js, dof, mo) = *b;
+                        let (a, b) = to_log(&js, dof, &mo);
                         let t = a.t.unwrap_or(0.0);
                         if t < last_t {
                             skipped += 1;
@@ -152,21 +160,26 @@ fn start_recorder(
     Ok(RecorderThread { tx, handle })
 }
 
+/// The recorded joint state is the one the monitor stepped on (arrays the sender left out
+/// filled in as the monitor filled them), stamped with the sample's monotonic time, so a
+/// replay of the recording computes what the service answered.
 fn to_log(
-    js: &JointStateMsg,
+    js: &JointState<MAX_DOF>,
+    dof: u32,
     mo: &MonitorMsg,
 ) -> (collisense_log::JointStateMsg, collisense_log::MonitorMsg) {
-    let n = (js.dof as usize).min(crate::messages::MAX_DOF);
-    let t = js.stamp_ns as f64 * 1e-9;
+    let n = (dof as usize).min(MAX_DOF);
+    let t = mo.stamp_ns as f64 * 1e-9;
+    let v = |x: &collisense_core::JointVector<MAX_DOF>| x.as_slice()[..n].to_vec();
     let a = collisense_log::JointStateMsg {
         timestamp: Stamp::from_secs(t),
         t: Some(t),
-        q: js.q[..n].to_vec(),
-        qd: js.qd[..n].to_vec(),
-        theta: js.theta[..n].to_vec(),
-        theta_dot: js.theta_dot[..n].to_vec(),
-        tau_m: js.tau_m[..n].to_vec(),
-        tau_j: js.tau_j[..n].to_vec(),
+        q: v(&js.q),
+        qd: v(&js.qd),
+        theta: v(&js.theta),
+        theta_dot: v(&js.theta_dot),
+        tau_m: v(&js.tau_m),
+        tau_j: v(&js.tau_j),
     };
     let m = (mo.dof as usize).min(crate::messages::MAX_DOF);
     let k = if mo.scalar != 0 { 1 } else { m };
@@ -265,7 +278,9 @@ pub fn run(
         recording: cfg.record.clone().filter(|_| mode == Mode::Monitor),
         ..Default::default()
     };
-    let mut last_publisher = None;
+    let mut publishers = Publishers::new(cfg.max_gap_ms);
+    // Set when the recorder has gone (its error comes at the end).
+    let mut recorder_gone = false;
     let mut slog = StatusLog {
         last: BTreeMap::new(),
     };
@@ -281,7 +296,12 @@ pub fn run(
         cfg.wait
     ));
     while !stop.load(Ordering::Relaxed) {
-        loop {
+        let mut more = false;
+        for taken in 0..=INPUT_BATCH {
+            if taken == INPUT_BATCH {
+                more = true;
+                break;
+            }
             let sample = match ports.input.receive() {
                 Ok(Some(s)) => s,
                 Ok(None) => break,
@@ -293,12 +313,14 @@ pub fn run(
             let m = *sample.payload();
             let publisher = sample.header().publisher_id();
             drop(sample);
-            let new_publisher = last_publisher.is_some_and(|p| p != publisher);
-            last_publisher = Some(publisher);
-            let (mut out, error) = match mode {
+            let source = publishers.classify(publisher, ipc::monotonic_ns());
+            let (mut out, error, state) = match mode {
                 Mode::Monitor => {
-                    let a = processor.process(&m, new_publisher);
-                    (a.msg, a.error)
+                    let a = match source {
+                        Source::Replaced => processor.replaced(&m),
+                        s => processor.process(&m, s == Source::New),
+                    };
+                    (a.msg, a.error, a.state)
                 }
                 Mode::Echo => {
                     processor.counters.received += 1;
@@ -311,6 +333,7 @@ pub fn run(
                             ..Default::default()
                         },
                         None,
+                        None,
                     )
                 }
             };
@@ -318,9 +341,30 @@ pub fn run(
                 out.status |= status::RECORDING_DROPPED;
             }
             if let Some(r) = &recorder {
-                match r.tx.try_send(Rec::Sample(Box::new((m, out)))) {
+                // The samples the monitor took, as it took them; of the others, why not.
+                let item = match state {
+                    Some(s) => Rec::Sample(Box::new((s, m.dof, out))),
+                    None => Rec::Event(EventMsg {
+                        timestamp: Stamp::from_secs(m.stamp_ns as f64 * 1e-9),
+                        kind: "refused".into(),
+                        monitor: Some(monitor_name.clone()),
+                        text: format!(
+                            "seq {}: {}{}",
+                            m.seq,
+                            status::names(out.status).join(","),
+                            error.map(|e| format!(": {e}")).unwrap_or_default()
+                        ),
+                    }),
+                };
+                match r.tx.try_send(item) {
                     Ok(()) => pending_drop = false,
-                    Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+                    Err(e) => {
+                        if matches!(e, TrySendError::Disconnected(_)) && !recorder_gone {
+                            recorder_gone = true;
+                            log(
+                                "the recorder stopped; the service goes on without it (its error comes at the end)",
+                            );
+                        }
                         summary.recording_dropped += 1;
                         out.status |= status::RECORDING_DROPPED;
                         pending_drop = true;
@@ -389,6 +433,8 @@ pub fn run(
             Err(e) => log(&format!("reset listener: {e:?}")),
         }
         match cfg.wait {
+            // Samples are waiting: take them at once.
+            _ if more => {}
             Wait::Event => {
                 // Wakes on a publisher's notification, a signal, or after `poll` (publishers
                 // that do not notify are served within `poll`).
@@ -401,11 +447,11 @@ pub fn run(
     summary.seconds = started.elapsed().as_secs_f64();
     if let Some(r) = recorder {
         drop(r.tx);
-        match r.handle.join() {
-            Ok(Ok(_)) => {}
-            Ok(Err(e)) => return Err(ServeError::Record(e)),
-            Err(_) => return Err(ServeError::Record("the recorder thread panicked".into())),
-        }
+        summary.recording_error = match r.handle.join() {
+            Ok(Ok(_)) => None,
+            Ok(Err(e)) => Some(e),
+            Err(_) => Some("the recorder thread panicked".into()),
+        };
     }
     log(&format!(
         "stopped after {:.1} s: {} received, {} answered, {} refused, {} missed, {} restarts, {} detections",

@@ -313,3 +313,169 @@ fn reset_clears_the_latch() {
     assert_eq!(last.collision, 0);
     assert_eq!(last.contact_body, -1);
 }
+
+/// One sample stamped far off (an hour ahead, or zero) restarts the stream, and the next good
+/// sample restarts it again at the right time: the stream goes on, where it used to refuse
+/// every later sample as BAD_TIME until the clock caught up with the bad stamp.
+#[test]
+fn one_bad_stamp_does_not_hold_the_stream() {
+    let r = robot();
+    for bad_stamp in [T0 + 3_600_000 * MS, 0] {
+        let mut p = Processor::new(r.clone(), &config(100.0), "test", 100.0).unwrap();
+        for k in 0..11u64 {
+            assert_eq!(
+                p.process(&sample(&r, k, T0 + k * MS, 0.0, 0), false)
+                    .msg
+                    .status,
+                0
+            );
+        }
+        let a = p.process(&sample(&r, 11, bad_stamp, 0.0, 0), false).msg;
+        assert_eq!(a.status & status::RESTARTED, status::RESTARTED);
+        let b = p.process(&sample(&r, 12, T0 + 12 * MS, 0.0, 0), false).msg;
+        assert_eq!(b.status, status::RESTARTED, "{:?}", status::names(b.status));
+        for k in 13..100u64 {
+            let c = p.process(&sample(&r, k, T0 + k * MS, 0.0, 0), false).msg;
+            assert_eq!(c.status, 0, "k = {k}: {:?}", status::names(c.status));
+        }
+        assert_eq!(p.counters.restarts, 2);
+    }
+    // A refused sample's stamp is not the stream's time: one just behind is refused alone.
+    let mut p = Processor::new(r.clone(), &config(100.0), "test", 100.0).unwrap();
+    for k in 0..10u64 {
+        p.process(&sample(&r, k, T0 + k * MS, 0.0, 0), false);
+    }
+    let mut nan = sample(&r, 10, T0 + 500 * MS, 0.0, 0);
+    nan.q[0] = f64::NAN;
+    assert_eq!(
+        p.process(&nan, false).msg.status & status::NON_FINITE,
+        status::NON_FINITE
+    );
+    let d = p.process(&sample(&r, 11, T0 + 11 * MS, 0.0, 0), false).msg;
+    assert_eq!(d.status, 0, "{:?}", status::names(d.status));
+}
+
+/// A publisher that counts `seq` from 0 again while its time goes on restarted, however
+/// few samples it had sent: its samples are taken, not refused as reordered.
+#[test]
+fn a_publisher_counting_again_is_a_restart() {
+    let r = robot();
+    let mut p = Processor::new(r.clone(), &config(100.0), "test", 100.0).unwrap();
+    for k in 0..30u64 {
+        p.process(&sample(&r, k, T0 + k * MS, 0.0, 0), false);
+    }
+    let a = p.process(&sample(&r, 0, T0 + 31 * MS, 0.0, 0), false).msg;
+    assert_eq!(a.status, status::RESTARTED, "{:?}", status::names(a.status));
+    for k in 1..30u64 {
+        let b = p
+            .process(&sample(&r, k, T0 + (31 + k) * MS, 0.0, 0), false)
+            .msg;
+        assert_eq!(b.status, 0, "k = {k}: {:?}", status::names(b.status));
+    }
+    assert_eq!(p.counters.reordered, 0);
+    // A seq that leaps to the end of its range is a gap; the count of missed cycles saturates.
+    p.process(&sample(&r, 1000, T0 + 70 * MS, 0.0, 0), false);
+    let c = p
+        .process(&sample(&r, u64::MAX, T0 + 71 * MS, 0.0, 0), false)
+        .msg;
+    assert_eq!(c.status, status::GAP);
+    assert_eq!(p.counters.missed, u64::MAX - 31);
+    p.process(&sample(&r, 0, T0 + 72 * MS, 0.0, 0), false);
+    let d = p.process(&sample(&r, 40, T0 + 73 * MS, 0.0, 0), false).msg;
+    assert_eq!((d.status, d.gap), (status::GAP, 39));
+    assert_eq!(p.counters.missed, u64::MAX);
+}
+
+/// The latched collision keeps the stamp of its first crossing across a restart (which moves
+/// the stream's time origin), and a refused sample's answer carries no wrench or point.
+#[test]
+fn the_collision_stamp_survives_a_restart_and_refusals_carry_no_estimate() {
+    let r = robot();
+    let mut p = Processor::new(r.clone(), &config(2.0), "test", 100.0).unwrap();
+    for k in 0..300u64 {
+        p.process(
+            &sample(&r, k, T0 + k * MS, if k >= 200 { 10.0 } else { 0.0 }, 3),
+            false,
+        );
+    }
+    let a = p
+        .process(&sample(&r, 300, T0 + 300 * MS, 10.0, 3), false)
+        .msg;
+    assert_eq!(a.collision, 1);
+    assert_eq!(a.has_wrench, 1);
+    let stamp = a.collision_stamp_ns;
+    assert!(
+        (T0 + 204 * MS..=T0 + 206 * MS).contains(&stamp),
+        "{}",
+        stamp - T0
+    );
+    let mut nan = sample(&r, 301, T0 + 301 * MS, 10.0, 3);
+    nan.tau_j[2] = f64::NAN;
+    let b = p.process(&nan, false).msg;
+    assert_eq!(b.status, status::NON_FINITE);
+    assert_eq!((b.collision, b.has_wrench, b.has_point), (1, 0, 0));
+    // a new publisher a second later, the push still on: the latch and its stamp hold
+    for k in 0..50u64 {
+        let c = p
+            .process(&sample(&r, k, T0 + (1000 + k) * MS, 10.0, 3), k == 0)
+            .msg;
+        assert_eq!(c.collision, 1);
+        assert_eq!(c.collision_stamp_ns, stamp, "k = {k}");
+    }
+    // after a reset, the push still on, the next collision has a stamp of its own
+    p.reset_detection();
+    let d = p
+        .process(&sample(&r, 50, T0 + 1050 * MS, 10.0, 3), false)
+        .msg;
+    assert_eq!((d.new_collision, d.collision_stamp_ns), (1, T0 + 1050 * MS));
+}
+
+/// The stream follows the newest publisher: while a replaced one goes on publishing (a
+/// controller being restarted briefly runs twice), its samples are answered as REPLACED and
+/// leave the observer alone, where every switch used to restart it; once the new one has
+/// been silent longer than max_gap, an old one takes the stream back.
+#[test]
+fn the_newest_publisher_has_the_stream() {
+    use collisense_service::processor::{Publishers, Source};
+    let mut p = Publishers::<u32>::new(100.0);
+    assert_eq!(p.classify(1, 0), Source::New);
+    assert_eq!(p.classify(1, MS), Source::Current);
+    assert_eq!(p.classify(2, 2 * MS), Source::New);
+    assert_eq!(p.classify(1, 3 * MS), Source::Replaced);
+    assert_eq!(p.classify(2, 4 * MS), Source::Current);
+    assert_eq!(p.classify(1, 50 * MS), Source::Replaced);
+    // publisher 2 went quiet at 4 ms: 1 is back after max_gap
+    assert_eq!(p.classify(1, 105 * MS), Source::New);
+    assert_eq!(p.classify(2, 106 * MS), Source::Replaced);
+    assert_eq!(p.classify(3, 107 * MS), Source::New);
+    assert_eq!(p.classify(1, 108 * MS), Source::Replaced);
+
+    // In the processor: the old publisher's interleaved samples change nothing.
+    let r = robot();
+    let mut reference = Processor::new(r.clone(), &config(2.0), "test", 100.0).unwrap();
+    let mut both = Processor::new(r.clone(), &config(2.0), "test", 100.0).unwrap();
+    let mut pubs = Publishers::<u32>::new(100.0);
+    let mut detected = 0;
+    for k in 0..300u64 {
+        let push = if k >= 150 { 10.0 } else { 0.0 };
+        let s = sample(&r, k, T0 + k * MS, push, 3);
+        let a = reference.process(&s, k == 0).msg;
+        let src = pubs.classify(if k < 100 { 1 } else { 2 }, k * MS);
+        let b = both.process(&s, src == Source::New).msg;
+        // the new controller took over at rest (k = 100): the same residual from there on
+        for (x, y) in a.residual[..7].iter().zip(&b.residual[..7]) {
+            assert!((x - y).abs() < 1e-9, "k = {k}: {x} against {y}");
+        }
+        detected += b.new_collision as u32;
+        if k >= 100 {
+            // the old controller's last samples, half a cycle behind
+            let old = sample(&r, 1000 + k, T0 + k * MS + MS / 2, push, 3);
+            assert_eq!(pubs.classify(1, k * MS + MS / 2), Source::Replaced);
+            let o = both.replaced(&old).msg;
+            assert_eq!(o.status, status::REPLACED);
+            assert!(o.residual.iter().all(|x| x.is_nan()));
+        }
+    }
+    assert_eq!(detected, 1, "the push was detected through the switch-over");
+    assert_eq!(both.counters.restarts, 1);
+}
