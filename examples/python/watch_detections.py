@@ -87,6 +87,9 @@ def main() -> int:
     print(f"watching {args.service}/monitor for {args.seconds:g} s", flush=True)
 
     latest = None
+    # The answer that detected (new_collision = 1): the event fires after it was sent, and
+    # later answers may be read in the same pass.
+    detecting = None
     answers = 0
     detections = 0
     # For 50 ms after the detection, the deepest link the isolation (58) names: a short impact
@@ -103,6 +106,8 @@ def main() -> int:
                 latest = MonitorOutput.from_buffer_copy(sample.payload().contents)
                 answers += 1
                 del sample
+                if latest.new_collision:
+                    detecting = latest
                 if follow_up is not None:
                     if latest.contact_body >= 0 and (deepest is None or latest.contact_body > deepest.contact_body):
                         deepest = latest
@@ -114,19 +119,26 @@ def main() -> int:
                             force = [round(f, 1) for f in deepest.force]
                             print(f"  within 50 ms: deepest link {link} (seq {deepest.seq}), force {force} N", flush=True)
                         follow_up = None
-            if any(e.id.as_value == EVENT_COLLISION for e in events) and latest is not None:
+            if any(e.id.as_value == EVENT_COLLISION for e in events) and detecting is not None:
+                d, detecting = detecting, None
                 detections += 1
-                joints = [i + 1 for i in range(latest.dof) if latest.collision_joints >> i & 1]
-                link = latest.contact_link.decode() or "-"
+                joints = [i + 1 for i in range(d.dof) if d.collision_joints >> i & 1]
+                link = d.contact_link.decode() or "-"
+                # Energy observers give one scalar residual (a power, [W]).
+                mu, unit = (d.residual[:1], "W") if d.scalar else (d.residual[: d.dof], "N m")
                 print(
-                    f"collision: seq {latest.seq}, joints {joints}, link {link}, "
-                    f"mu = [{', '.join(f'{x:.2f}' for x in latest.residual[: latest.dof])}] N m",
+                    f"collision: seq {d.seq}, joints {joints}, link {link}, "
+                    f"mu = [{', '.join(f'{x:.2f}' for x in mu)}] {unit}",
                     flush=True,
                 )
-                follow_up = latest.seq + 50
-                deepest = latest if latest.contact_body >= 0 else None
+                follow_up = d.seq + 50
+                deepest = d if d.contact_body >= 0 else None
     except KeyboardInterrupt:
         pass
+    if follow_up is not None:
+        # The stream ended within 50 ms of the detection.
+        link = deepest.contact_link.decode() if deepest is not None else ""
+        print(f"  until the end: deepest link {link or '-'}", flush=True)
     print(f"{answers} answers, {detections} detections", flush=True)
     return 0
 

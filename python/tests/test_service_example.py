@@ -3,6 +3,7 @@ every answer, wakes on the detection event, and reports the hit link."""
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -34,8 +35,14 @@ def test_example_sees_the_detection_and_the_link():
             text=True,
         )
         assert watcher.stdout.readline().startswith("watching")
-        robot = subprocess.run([exe, "--quiet", "robot", "--scenario", "demo", "--service", service], timeout=60)
+        robot = subprocess.run(
+            [exe, "--quiet", "--json", "robot", "--scenario", "demo", "--service", service],
+            timeout=60,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
         assert robot.returncode == 0
+        contact_seq = json.loads(robot.stdout.strip().splitlines()[-1])["first_contact_seq"]
         out, _ = watcher.communicate(timeout=30)
         assert watcher.returncode == 0, out
     finally:
@@ -46,6 +53,9 @@ def test_example_sees_the_detection_and_the_link():
     collisions = [l for l in lines if l.startswith("collision:")]
     assert len(collisions) == 1, out
     assert "joints [" in collisions[0]
+    # the detecting answer: within 30 ms of the first contact, not a later one
+    seq = int(collisions[0].split("seq ")[1].split(",")[0])
+    assert contact_seq <= seq <= contact_seq + 30, (seq, contact_seq)
     follow = [l for l in lines if "within 50 ms" in l]
     assert follow and "lwr_link_4" in follow[0], out
     answers = int(lines[-1].split()[0])
