@@ -233,7 +233,7 @@ pub fn fig07(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     let mut r = Report {
         id: "fig07".into(),
         title: "Fig. 7: observer errors during sinusoidal motion, effects on for 1 s < t < 4 s".into(),
-        paper: "both fine under ideal conditions; under realistic ones the momentum observer allows much smaller thresholds on axes 5-7".into(),
+        paper: "both fine under ideal conditions; under realistic ones comparable on axes 3-4, the velocity observer slightly better on axes 1-2, and the momentum observer allowing much smaller thresholds on axes 5-7 (the claim checked)".into(),
         ..Default::default()
     };
     r.table.push(row(&[
@@ -259,14 +259,33 @@ pub fn fig07(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
             smaller &= with(0, i) < with(1, i);
         }
     }
+    let axes = |m: usize, r: core::ops::Range<usize>| {
+        r.map(|i| format!("{:.2}", with(m, i)))
+            .collect::<Vec<_>>()
+            .join("/")
+    };
+    // The survey's other observations, checked the same way: "slightly better" as smaller
+    // on both axes, "comparable" as within 25 % of each other.
+    let velocity_smaller_12 = (0..2).all(|i| with(1, i) < with(0, i));
+    let comparable_34 = (2..4).all(|i| (0.8..=1.25).contains(&(with(0, i) / with(1, i))));
     r.ours = format!(
-        "axes 5-7 with effects: momentum {:.2}/{:.2}/{:.2} N m vs velocity {:.2}/{:.2}/{:.2} N m",
-        with(0, 4),
-        with(0, 5),
-        with(0, 6),
-        with(1, 4),
-        with(1, 5),
-        with(1, 6)
+        "with effects, momentum vs velocity observer: axes 5-7 {} vs {} N m; axes 1-2 {} vs {} N m ({}); axes 3-4 {} vs {} N m ({})",
+        axes(0, 4..7),
+        axes(1, 4..7),
+        axes(0, 0..2),
+        axes(1, 0..2),
+        if velocity_smaller_12 {
+            "the velocity observer smaller, as in the survey"
+        } else {
+            "not the velocity observer smaller, as in the survey"
+        },
+        axes(0, 2..4),
+        axes(1, 2..4),
+        if comparable_34 {
+            "comparable, as in the survey"
+        } else {
+            "not both within 25 % of each other; the survey finds them comparable"
+        }
     );
     for i in 0..N {
         r.panels.push(Panel {
@@ -1088,7 +1107,7 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     let mut r = Report {
         id: "fig17".into(),
         title: "Fig. 17: a 2.4 kg payload identified at the flange during motion".into(),
-        paper: "f_x = f_y = 0, f_z = -2.4 g = -23.54 N (the payload's weight) reconstructed during motion".into(),
+        paper: "f_ext,x = 0, f_ext,y = 0 and f_ext,z = 2.4 g = 23.54 N correctly reconstructed during motion (here the base frame's z is up, so the weight is f_z = -23.54 N)".into(),
         ours: format!(
             "0.5 Hz low-passed, link friction identified and corrected: max |f_z + 23.54 N| = {:.2} N ({:.1} %), max |f_x|, |f_y| = {:.2} N ({:.2}-{:.2} N over {} seeds, {} of them within 0.5 N); uncorrected: {:.2} N, {:.2} N",
             e.z,
