@@ -1,7 +1,7 @@
 //! Simulation speed: the flexible-joint LWR-like arm of `collisense demo` (every Sec. VII-B
 //! effect on, the 4.5 kg head in its path, RK4 with the step chosen for the joint and
 //! contact stiffness), with no monitor, with the momentum observer, and with every monitor
-//! of the demo. Each iteration plays the whole 2.6 s scenario; the real-time factor is
+//! of the demo (residuals only: the scenario sets no thresholds). Each iteration plays the whole 2.6 s scenario; the real-time factor is
 //! 2.6 s divided by the median printed.
 
 use std::hint::black_box;

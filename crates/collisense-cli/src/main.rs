@@ -54,7 +54,7 @@ struct Cli {
 enum JointStatesArg {
     /// JSON (any tool reads it).
     Json,
-    /// CDR as collisense_msgs/msg/JointState: half the size, the fastest replay.
+    /// CDR as collisense_msgs/msg/JointState: half the bytes of JSON per message, the fastest replay.
     Cdr,
 }
 
@@ -92,7 +92,8 @@ enum Command {
         /// Output MCAP file.
         #[arg(long)]
         out: PathBuf,
-        /// Also write ROS 2 sensor_msgs/JointState and geometry_msgs/WrenchStamped (CDR).
+        /// Also write ROS 2 sensor_msgs/JointState and, for monitors that estimate a wrench,
+        /// geometry_msgs/WrenchStamped (CDR).
         #[arg(long)]
         ros2: bool,
         /// Chunk compression.
