@@ -3,7 +3,7 @@
 Equation numbers are those of Haddadin, De Luca, Albu-Schaeffer, "Robot Collisions: A Survey
 on Detection, Isolation, and Identification", IEEE T-RO 33(6), 2017. Every array input is
 read as ``numpy.asarray(x, float64)``; bad shapes or values raise ``ValueError`` naming the
-argument, model errors raise ``CollisenseError``.
+argument, an unknown link name raises ``KeyError``, model errors raise ``CollisenseError``.
 """
 
 from __future__ import annotations

@@ -44,8 +44,10 @@ def replay(
 ) -> np.ndarray:
     """Runs `monitor` (a collisense monitor object with `run`) over the joint states of a
     recording and returns its output, (T, n) or (T,) for scalar monitors. `torque` picks the
-    recorded torque fed as `tau` ("tau_j" or "tau_m"); the TotalMomentumObserver and the
-    MotorFrictionObserver get the motor signals they need. `joints` (the monitor's model's
+    recorded torque fed as `tau` ("tau_j" or "tau_m"), whatever the monitor's own `torque`
+    setting (which only names what its `tau` is); the TotalMomentumObserver and the
+    MotorFrictionObserver get the motor signals they need. A DirectEstimation that takes a
+    measured qdd cannot be replayed (recordings carry no qdd): give it cutoff_hz. `joints` (the monitor's model's
     `joint_names()`) takes the recording's joints by name, in the model's order (see
     `select_joints`); without it, they are used in the order recorded."""
     rec = _load(recording)
@@ -63,7 +65,14 @@ def replay(
     if kind in ("AbsoluteTorque", "TorqueChange"):
         return monitor.run(js[torque], t=t)
     if kind in _TORQUE_ARGS:
-        return monitor.run(js["q"], js["qd"], js[torque], t=t)
+        try:
+            return monitor.run(js["q"], js["qd"], js[torque], t=t)
+        except ValueError as e:
+            if kind == "DirectEstimation" and str(e).startswith("qdd"):
+                raise TypeError(
+                    "monitor: a DirectEstimation on a measured qdd cannot be replayed (recordings carry no qdd); give it cutoff_hz"
+                ) from e
+            raise
     raise TypeError(f"monitor: {kind} cannot be replayed from joint states alone")
 
 

@@ -1050,3 +1050,23 @@ def test_monitors_refuse_steps_too_short_to_divide_by_and_absurd_gains(lwr):
             with pytest.raises(ValueError, match="gain"):
                 cls(lwr, gain, 1e-3)
     cs.MomentumObserver(lwr, 1e9, 1e-3)  # the largest gain is taken
+
+
+def test_out_of_range_errors_say_which_limit():
+    """The message names the rule the value broke: the joint limits widened by 0.5 rad for
+    positions, 10x the velocity or effort limit for the rest (it said "10x" for all)."""
+    m = cs.Model.from_urdf(str(ASSETS / "panda.urdf"))
+    q = np.array([0.0, -0.3, 0.0, -2.0, 0.0, 1.8, 0.8])
+    tau = m.gravity(q)
+    cases = [
+        ({"q": 3, "v": 0.6}, r"q\[3\] = 0.6 is out of range \(more than 0.5 rad beyond the model's joint limits\)"),
+        ({"qd": 0, "v": 1e3}, r"qd\[0\] = 1000(\.0)? is out of range \(beyond 10x the model's velocity limit\)"),
+        ({"tau": 1, "v": 1e6}, r"tau\[1\] = 1000000(\.0)? is out of range \(beyond 10x the model's effort limit\)"),
+    ]
+    for edit, pattern in cases:
+        args = {"q": q.copy(), "qd": np.zeros(7), "tau": tau.copy()}
+        (key, j), v = next((k, i) for k, i in edit.items() if k != "v"), edit["v"]
+        args[key][j] = v
+        mo = cs.MomentumObserver(m, 50.0, 1e-3)
+        with pytest.raises(ValueError, match=pattern):
+            mo.step(args["q"], args["qd"], args["tau"], t=0.0)

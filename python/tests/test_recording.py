@@ -182,6 +182,9 @@ def test_replay_rejects_bad_arguments(ideal_demo):
         cs.replay(r, cs.MomentumObserver(m, 20.0, 1e-3), torque="tau_x")
     with pytest.raises(TypeError, match="cannot be replayed"):
         cs.replay(r, object())
+    # a measured qdd is not in recordings: said so, not "qdd: required"
+    with pytest.raises(TypeError, match="measured qdd cannot be replayed"):
+        cs.replay(r, cs.DirectEstimation(m, 1e-3, torque="joint"))
     empty = dict(r)
     empty["joint_state"] = {k: v[:0] for k, v in r["joint_state"].items()}
     with pytest.raises(ValueError, match="no joint states"):

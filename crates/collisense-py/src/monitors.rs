@@ -34,10 +34,17 @@ pub(crate) fn describe(e: &SampleError, fields: &[(Field, &'static str, bool)]) 
     };
     match *e {
         SampleError::NonFinite { what, joint } => format!("{}[{joint}] is not finite", arg(what)),
-        SampleError::OutOfRange { what, joint, value } => format!(
-            "{}[{joint}] = {value} is out of range (beyond 10x the model's limits)",
-            arg(what)
-        ),
+        SampleError::OutOfRange { what, joint, value } => {
+            use collisense_core::monitor::{POSITION_TOLERANCE, TORQUE_FACTOR, VELOCITY_FACTOR};
+            let why = match what {
+                "q" => {
+                    format!("more than {POSITION_TOLERANCE} rad beyond the model's joint limits")
+                }
+                "qd" => format!("beyond {VELOCITY_FACTOR}x the model's velocity limit"),
+                _ => format!("beyond {TORQUE_FACTOR}x the model's effort limit"),
+            };
+            format!("{}[{joint}] = {value} is out of range ({why})", arg(what))
+        }
         SampleError::BadTime { dt } => format!("t: the sample time must advance (step {dt})"),
         other => other.to_string(),
     }
@@ -487,7 +494,8 @@ macro_rules! monitor_class {
 
         #[pymethods]
         impl $py {
-            /// Forgets the state; the next sample initialises.
+            /// Forgets the state, if the method has one (an algebraic method has nothing to
+            /// forget); the next sample starts afresh.
             fn reset(&mut self) {
                 self.core.reset();
             }
