@@ -263,6 +263,10 @@ def report(ours: dict, pin: dict, errs: dict, py: dict | None, cost: dict, quick
         lines.append("|---|---|---|---|---|---|")
         for alg, key, target in ALGORITHMS:
             lines.append(ratio_row(alg, ours[f"{robot}/{alg}"], pm[key], target))
+        # The same crba compiled from Pinocchio's headers with this build's flags (what a C++
+        # user who includes them gets): about 15 % faster than the wheel's library build.
+        if "crba_inline" in pm:
+            lines.append(ratio_row("crba vs crba_inline (Pinocchio's headers, our flags)", ours[f"{robot}/crba"], pm["crba_inline"], 0.6))
         step = ours[f"{robot}/observer_terms"]
         lines.append(ratio_row("fused pass p, C^T qd, g (vs Pinocchio rnea)", step, pm["rnea"], None))
         if robot == "panda":
