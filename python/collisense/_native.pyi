@@ -271,7 +271,7 @@ class InverseDynamics:
 
 @final
 class AbsoluteTorque:
-    """Absolute motor (or joint) torque of Table I: mu = tau."""
+    """Absolute motor (or joint) torque of Tables I and II: mu = tau."""
 
     def __init__(self, model: Model, dt: float, torque: _Torque = "motor") -> None:
         """Monitors `torque`."""
@@ -287,7 +287,7 @@ class AbsoluteTorque:
 
 @final
 class TorqueChange:
-    """Motor (or joint) torque change of Table I: mu = d tau/dt, optionally low-pass filtered."""
+    """Motor (or joint) torque change of Tables I and II: mu = d tau/dt, optionally low-pass filtered."""
 
     def __init__(self, model: Model, dt: float, torque: _Torque = "motor", cutoff_hz: float = 0.0) -> None:
         """Differentiates `torque`, filtered at cutoff_hz (0: unfiltered)."""
@@ -303,7 +303,7 @@ class TorqueChange:
 
 @final
 class TorqueTube:
-    """Motor (or joint) torque tube of Table I: record reference runs, then mu = tau_ref(t) - tau."""
+    """Motor (or joint) torque tube of Tables I and II: record reference runs, then mu = tau_ref(t) - tau."""
 
     def __init__(self, model: Model, dt: float, capacity: int = 100000, torque: _Torque = "motor") -> None:
         """A tube holding up to `capacity` reference points (its memory grows as it records)."""

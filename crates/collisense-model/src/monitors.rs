@@ -84,7 +84,7 @@ pub enum Method {
 }
 
 impl Method {
-    /// True for the energy observers (46)/(48), whose monitoring signal is one number: one
+    /// True for the energy observers (26)/(28), whose monitoring signal is one number: one
     /// threshold stands for every joint.
     pub fn is_scalar(self) -> bool {
         matches!(self, Method::EnergyObserver | Method::EnergyObserverTotal)

@@ -761,7 +761,7 @@ impl PyInverseDynamics {
 monitor_class!(
     PyAbsoluteTorque,
     "AbsoluteTorque",
-    "Absolute motor (or joint) torque of Table I: mu = tau.",
+    "Absolute motor (or joint) torque of Tables I and II: mu = tau.",
     AbsoluteTorque<MAX>,
     [tau],
     []
@@ -787,7 +787,7 @@ impl PyAbsoluteTorque {
 monitor_class!(
     PyTorqueChange,
     "TorqueChange",
-    "Motor (or joint) torque change of Table I: mu = d tau/dt, optionally low-pass filtered.",
+    "Motor (or joint) torque change of Tables I and II: mu = d tau/dt, optionally low-pass filtered.",
     TorqueChange<MAX>,
     [tau],
     []
@@ -966,7 +966,7 @@ fn tube_storage(len: usize) -> PyResult<Vec<TubeSample<MAX>>> {
     Ok(v)
 }
 
-/// Motor (or joint) torque tube of Table I: record reference runs, then mu = tau_ref(t) - tau.
+/// Motor (or joint) torque tube of Tables I and II: record reference runs, then mu = tau_ref(t) - tau.
 #[pyclass(name = "TorqueTube", module = "collisense._native")]
 pub struct PyTorqueTube {
     model: Py<PyModel>,

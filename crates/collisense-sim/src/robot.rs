@@ -247,7 +247,8 @@ impl<const N: usize> Simulator<N> {
         self.stuck = [false; N];
     }
 
-    /// The joint torque `tau_J = K_J (theta - q) + D_J (theta_dot - qd)` (14) transmitted to the
+    /// The joint torque `tau_J = K_J (theta - q) + D_J (theta_dot - qd)` ((14), with the joint
+    /// damping of (13) and (15)) transmitted to the
     /// links (for a rigid robot: zero; use the motor torque).
     pub fn joint_torque(&self, x: &SimState<N>) -> JointVector<N> {
         let mut tau = JointVector::<N>::zeros();

@@ -19,7 +19,9 @@ pub fn beta<'w, const N: usize>(
 }
 
 /// `beta` by the survey's third route (Sec. III-F): `g = NE_g0(q, 0, 0)` and
-/// `C^T qd = [MNE_0(q, qd, e_1, 0) ... MNE_0(q, qd, e_n, 0)]^T qd`: exact, O(n^2).
+/// `C^T qd = [MNE_0(q, qd, e_1, 0) ... MNE_0(q, qd, e_n, 0)]^T qd`: exact, O(n^2). The survey
+/// (and its Table I) prints the first term as `NE_g0(q, qd, 0)`, which is `g + C qd`, not the
+/// `g` that (43) needs; this is the corrected form.
 pub fn beta_mne<'w, const N: usize>(
     model: &Model<N>,
     ws: &'w mut Workspace<N>,

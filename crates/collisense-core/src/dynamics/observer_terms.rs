@@ -14,7 +14,7 @@ pub struct ObserverTerms<'w, const N: usize> {
 }
 
 /// The fused pass: `p`, `C^T qd` and `g` from one forward and one backward pass, exact and
-/// O(n) (where the survey's Sec. III-F offers O(n^2) exact or O(n) with a numerical Mdot).
+/// O(n) (where the survey, in Sec. V, offers O(n^2) exact or O(n) with a numerical Mdot).
 ///
 /// With body velocities `v_i`, subtree momenta `H_i = sum_{j in subtree(i)} I_j v_j`:
 /// `p_i = S_i^T H_i`, `(C^T qd)_i = (v_i x S_i)^T H_i`. Gravity needs only the subtree mass

@@ -3,7 +3,8 @@ use crate::model::{JointVector, Model};
 
 use super::{Fields, JointState, TorqueSource, validate};
 
-/// Absolute motor (or joint) torque, the simplest industrial scheme of Table I: `mu = tau`,
+/// Absolute motor (or joint) torque, the simplest industrial scheme of Table I (Table II for
+/// the joint torque): `mu = tau`,
 /// compared as `|tau| >= tau_max`. Heuristic and friction dependent; no isolation.
 #[derive(Clone, Debug)]
 pub struct AbsoluteTorque<const N: usize> {

@@ -21,7 +21,8 @@ pub enum EnergyForm {
 /// contact velocity (30). Reads `q`, `qd`, the driving torque and `tau_f`.
 ///
 /// (26): `r = k_O [E(t) - int (qd^T tau + r) ds - E(0)]`;
-/// (28): `r = k_O [T(t) - int (qd^T (tau - g) + r) ds - T(0)]` (with `T = 1/2 qd^T p`).
+/// (28): `r = k_O [T(t) - int (qd^T (tau - g) + r) ds - T(0)]` (with `T = 1/2 qd^T p`). The
+/// gravity power is subtracted, as (26) and (29) give; the survey prints (28) with `+ g`.
 #[derive(Clone, Debug)]
 pub struct EnergyObserver<const N: usize> {
     gain: JointVector<1>,

@@ -8,8 +8,9 @@ use super::friction_correction::FrictionVelocity;
 /// Identifies the parameters of a [`super::FrictionCorrection`] from a collision-free run.
 ///
 /// In free motion an observer's residual converges to the unmodelled joint torques; with
-/// no correction those are the friction, `mu -> -tau_F` ((44) with `tau_ext = 0` and the
-/// friction left out of the model). Per joint this fits, by least squares,
+/// no correction those are the friction, `mu -> -tau_F` (the residual dynamics (47) with the
+/// friction as the disturbance, as in (52)-(53), with `tau_ext = 0`; the sign is that of (5),
+/// where the survey's (52) writes `+tau_F`). Per joint this fits, by least squares,
 ///
 /// `-mu_i = F_c,i sgn(v_i) + F_v,i v_i`
 ///

@@ -1,4 +1,4 @@
-//! Collision monitoring methods (Sections III and VI, Tables I and II): each a struct with
+//! Collision monitoring methods (Sections III, V and VI, Tables I and II): each a struct with
 //! `new`, `reset` and `step`, consuming one [`JointState`] and returning its monitoring
 //! signal `mu` (a joint vector or a scalar).
 //!

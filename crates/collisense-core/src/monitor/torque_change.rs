@@ -5,7 +5,8 @@ use crate::model::{JointVector, Model};
 
 use super::{Fields, JointState, TorqueSource, time_step, validate};
 
-/// Motor (or joint) torque change of Table I: `mu = d tau / dt` by differences of
+/// Motor (or joint) torque change of Table I (Table II for the joint torque): `mu = d tau / dt`
+/// by differences of
 /// consecutive samples, optionally low-pass filtered, compared as `|tau_dot| >= tau_dot_max`.
 #[derive(Clone, Debug)]
 pub struct TorqueChange<const N: usize> {

@@ -25,7 +25,7 @@ impl<const N: usize> Default for TubeSample<N> {
     }
 }
 
-/// Motor (or joint) torque tube of Table I: the torques recorded (possibly repeatedly) along
+/// Motor (or joint) torque tube of Table I (Table II for the joint torque): the torques recorded (possibly repeatedly) along
 /// one trajectory form a time-dependent reference band; during later runs
 /// `mu = tau_ref(t) - tau` (Table I's `tau_ext^ = tau_m,ref - tau_m`) with `tau_ref` the band's
 /// centre, and [`TorqueTube::half_width`] plus a margin is the threshold.
