@@ -8,7 +8,9 @@
  *   <prefix>/monitor       payload collisense_monitor_t, type name "collisense::MonitorOutput"
  *                          the service answers every joint state with one
  *   <prefix>/detection     iceoryx2 event: id 1 (COLLISENSE_EVENT_COLLISION) on each new
- *                          detection; read the latest <prefix>/monitor sample for details
+ *                          detection; the <prefix>/monitor answer with new_collision = 1 has
+ *                          the details (answers flagged REPLACED come from a replaced
+ *                          publisher and carry no estimate)
  *   <prefix>/reset         iceoryx2 event: any id clears the latched collision
  *   <prefix>/input         iceoryx2 event: optional; a publisher that notifies it after each
  *                          send wakes the service at once (else it polls every poll_us)
@@ -65,13 +67,15 @@ typedef struct collisense_joint_state {
 #define COLLISENSE_STATUS_NON_FINITE        (1u << 0) /* refused: NaN or infinity */
 #define COLLISENSE_STATUS_OUT_OF_RANGE      (1u << 1) /* refused: beyond physical range */
 #define COLLISENSE_STATUS_WRONG_DOF         (1u << 2) /* refused: dof != the model's */
-#define COLLISENSE_STATUS_BAD_TIME          (1u << 3) /* refused: time does not advance */
+#define COLLISENSE_STATUS_BAD_TIME          (1u << 3) /* refused: time does not advance, or jumps
+                                                         > max_gap_ms, not yet confirmed */
 #define COLLISENSE_STATUS_GAP               (1u << 4) /* `gap` cycles missed before it */
 #define COLLISENSE_STATUS_DUPLICATE         (1u << 5) /* same seq again: not processed */
 #define COLLISENSE_STATUS_REORDERED         (1u << 6) /* older than the last: not processed */
 #define COLLISENSE_STATUS_RESTARTED         (1u << 7) /* stream restarted (new publisher, seq counting
-                                                         again, time jump > max_gap_ms): observer
-                                                         re-initialised, a latched collision kept */
+                                                         again, a confirmed time jump > max_gap_ms):
+                                                         observer re-initialised, a latched
+                                                         collision kept */
 #define COLLISENSE_STATUS_RECORDING_DROPPED (1u << 8) /* the MCAP recorder dropped samples */
 #define COLLISENSE_STATUS_MISSING_FIELDS    (1u << 9) /* refused: q, qd or a torque missing */
 #define COLLISENSE_STATUS_REPLACED          (1u << 10) /* refused: from a publisher a newer one replaced */

@@ -22,18 +22,29 @@ def _load(recording: str | Path | Mapping[str, Any]) -> Mapping[str, Any]:
 def select_joints(recording: Mapping[str, Any], joints: Sequence[str]) -> dict[str, np.ndarray]:
     """The joint states of a recording (as `read_mcap` gives them) with the columns of the
     joints named `joints`, in that order: a ROS bag may list the joints in another order than
-    the robot's model, or add a gripper's. A joint the recording lacks is a ValueError that
-    names it; a recording without joint names is taken to be in the order of `joints`."""
+    the robot's model, or add a gripper's. A joint the recording lacks, or lists twice, is a
+    ValueError that names it; a recording without joint names is taken to be in the order of
+    `joints`. Arrays with no columns (a recording without motor torques, say) stay empty."""
     js = recording["joint_state"]
     have = list(recording.get("joint_names") or [])
     joints = list(joints)
+    twice = [j for j in joints if have.count(j) > 1]
+    if twice:
+        raise ValueError(f"recording: joint {twice[0]!r} appears twice in it ({have})")
+    width = len(have) if have else len(joints)
+    out: dict[str, np.ndarray] = {}
+    for k, v in js.items():
+        v = np.asarray(v)
+        if k != "t" and v.ndim == 2 and v.shape[1] not in (0, width):
+            raise ValueError(f"recording: {k} has {v.shape[1]} columns for {width} joints")
+        out[k] = v
     if not have or have == joints:
-        return dict(js)
+        return out
     missing = [j for j in joints if j not in have]
     if missing:
         raise ValueError(f"recording: it has no joint {missing} (its joints are {have})")
     cols = [have.index(j) for j in joints]
-    return {k: (np.asarray(v)[:, cols] if k != "t" else np.asarray(v)) for k, v in js.items()}
+    return {k: (v[:, cols] if k != "t" and v.ndim == 2 and v.shape[1] else v) for k, v in out.items()}
 
 
 def replay(
@@ -47,9 +58,9 @@ def replay(
     recorded torque fed as `tau` ("tau_j" or "tau_m"), whatever the monitor's own `torque`
     setting (which only names what its `tau` is); the TotalMomentumObserver and the
     MotorFrictionObserver get the motor signals they need. A DirectEstimation that takes a
-    measured qdd cannot be replayed (recordings carry no qdd): give it cutoff_hz. `joints` (the monitor's model's
-    `joint_names()`) takes the recording's joints by name, in the model's order (see
-    `select_joints`); without it, they are used in the order recorded."""
+    measured qdd cannot be replayed (recordings carry no qdd): give it cutoff_hz. `joints`
+    (the monitor's model's `joint_names`) takes the recording's joints by name, in the
+    model's order (see `select_joints`); without it, they are used in the order recorded."""
     rec = _load(recording)
     if len(rec["joint_state"]["t"]) == 0:
         raise ValueError("recording: no joint states")

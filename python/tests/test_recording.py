@@ -527,3 +527,26 @@ def test_ros2_joint_states_are_matched_by_name_in_every_message(tmp_path):
     _ros_bag(p2, m.joint_names, t, q, qd, tau, renamed=(30, other))
     with pytest.raises(cs.CollisenseError, match="gripper.*not those of the first message"):
         cs.read_mcap(p2)
+
+
+def test_select_joints_refuses_what_it_cannot_map(ideal_demo):
+    """A joint listed twice, or an array whose width is not the joint count, is an error
+    naming it; an array with no columns stays empty."""
+    r = cs.read_mcap(ideal_demo)
+    names = r["joint_names"]
+    twice = dict(r)
+    twice["joint_names"] = names[:-1] + [names[0]]
+    with pytest.raises(ValueError, match=f"joint '{names[0]}' appears twice"):
+        cs.select_joints(twice, names[::-1])
+    narrow = dict(r)
+    narrow["joint_state"] = dict(r["joint_state"])
+    narrow["joint_state"]["qd"] = r["joint_state"]["qd"][:, :5]
+    with pytest.raises(ValueError, match="qd has 5 columns for 7 joints"):
+        cs.select_joints(narrow, names[::-1])
+    empty = dict(r)
+    empty["joint_state"] = dict(r["joint_state"])
+    T = len(r["joint_state"]["t"])
+    empty["joint_state"]["tau_m"] = np.zeros((T, 0))
+    picked = cs.select_joints(empty, names[::-1])
+    assert picked["tau_m"].shape == (T, 0)
+    np.testing.assert_array_equal(picked["q"], r["joint_state"]["q"][:, ::-1])

@@ -78,7 +78,7 @@ pub fn serve(
     };
     let mut ready = |n: &Names| {
         // One line on stdout for whoever started us: the services exist now.
-        println!("ready {}", n.joint_state);
+        crate::out(&format!("ready {}", n.joint_state));
     };
     let mode = if echo { Mode::Echo } else { Mode::Monitor };
     let s = serve::run(&cfg, &file, mode, &stop, &mut ready, &mut log).map_err(|e| match e {

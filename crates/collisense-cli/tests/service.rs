@@ -266,8 +266,7 @@ fn serve_survives_bad_samples_gaps_and_a_killed_publisher() {
     for k in 109..200 {
         send(k, k, &|_| {});
     }
-    // a sample stamped 10 s ahead: taken as a restart, and everything the robots below
-    // stamp before it is too old for the recording
+    // a sample stamped 10 s ahead: held back (no second sample confirms its time)
     send(200, 10_000, &|_| {});
     let mut answers = Vec::new();
     let mut events = Vec::new();
@@ -293,6 +292,7 @@ fn serve_survives_bad_samples_gaps_and_a_killed_publisher() {
     assert_eq!(answers.iter().find(|a| a.seq == 108).unwrap().gap, 5);
     assert_eq!(by(104), vec![status::REORDERED]);
     assert_eq!(by(199), vec![0]);
+    assert_eq!(by(200), vec![status::BAD_TIME]);
     assert!(
         answers
             .iter()
@@ -346,7 +346,12 @@ fn serve_survives_bad_samples_gaps_and_a_killed_publisher() {
     }
     let (summary, log) = serve.stop();
     assert!(summary["restarts"].as_u64().unwrap() >= 2, "{summary}");
-    assert_eq!(summary["refused"].as_u64().unwrap(), 3 + 1 + 1, "{summary}"); // 3 bad + duplicate + reordered
+    // 3 bad + duplicate + reordered + the stamp 10 s ahead
+    assert_eq!(
+        summary["refused"].as_u64().unwrap(),
+        3 + 1 + 1 + 1,
+        "{summary}"
+    );
     assert_eq!(summary["missed"], 5);
     assert_eq!(summary["received"], summary["answered"]);
     for word in [
@@ -361,8 +366,9 @@ fn serve_survives_bad_samples_gaps_and_a_killed_publisher() {
         assert!(log.contains(word), "the log does not say {word}:\n{log}");
     }
     // The recording reads back (its time never goes back): the samples the monitor took,
-    // but for those older than the last recorded (the robots' first ones, stamped before
-    // the sample 10 s ahead), which a note counts; and an event for each refused sample.
+    // but for those older than the last recorded (a robot's first ones, if it stamped them
+    // before the test's last hand-sent one), which a note counts; an event for each kind of
+    // refusal and for each restart.
     let rec = collisense_log::read(&mcap).unwrap();
     assert!(!rec.truncated);
     assert_eq!(summary["recording_dropped"], 0, "{summary}");
@@ -374,23 +380,40 @@ fn serve_survives_bad_samples_gaps_and_a_killed_publisher() {
             .collect()
     };
     let notes = of("note");
-    assert_eq!(notes.len(), 1, "{:?}", rec.events);
     assert!(
-        notes[0].ends_with(" samples older than the last recorded one were not recorded"),
-        "{}",
-        notes[0]
+        notes[0].starts_with("time 0 is CLOCK_MONOTONIC "),
+        "{notes:?}"
     );
-    let skipped: u64 = notes[0]
-        .split(' ')
-        .next()
-        .and_then(|n| n.parse().ok())
-        .expect("a count");
-    assert!(skipped >= 300, "{skipped} skipped");
+    let skipped: u64 = match notes.get(1) {
+        Some(n) => {
+            assert!(n.contains(" older than the last recorded one "), "{n}");
+            n.split(' ')
+                .next()
+                .and_then(|n| n.parse().ok())
+                .expect("a count")
+        }
+        None => 0,
+    };
     let refused = of("refused");
-    assert_eq!(refused.len(), 5, "{refused:?}");
-    assert!(
-        refused.iter().any(|t| t.starts_with("seq 104: reordered")),
-        "{refused:?}"
+    assert_eq!(refused.len(), 6, "one of each kind: {refused:?}");
+    for (seq, kind) in [
+        (100, "non_finite"),
+        (101, "wrong_dof"),
+        (102, "out_of_range"),
+        (108, "duplicate"),
+        (104, "reordered"),
+        (200, "bad_time"),
+    ] {
+        assert!(
+            refused
+                .iter()
+                .any(|t| t.starts_with(&format!("seq {seq}: {kind}"))),
+            "{seq} {kind}: {refused:?}"
+        );
+    }
+    assert_eq!(
+        of("restart").len() as u64,
+        summary["restarts"].as_u64().unwrap()
     );
     assert_eq!(
         rec.joint_states.len() as u64 + skipped + refused.len() as u64,
@@ -590,6 +613,11 @@ fn serve_records_what_the_monitor_took() {
         .map(|e| e.text.as_str())
         .collect();
     assert_eq!(refused.len(), 2, "{:?}", rec.events);
+    assert_eq!(
+        rec.joint_states[0].time(),
+        0.0,
+        "times from the first sample"
+    );
     assert!(
         refused[0].starts_with("seq 100: non_finite"),
         "{}",
@@ -614,7 +642,7 @@ fn serve_records_what_the_monitor_took() {
             collisense_core::JointVector::<16>::from_fn(|i, _| if i < n { x[i] } else { 0.0 })
         };
         let st = collisense_core::monitor::JointState {
-            t: s.time() - rec.joint_states[0].time(),
+            t: s.time(),
             q: v(&s.q),
             qd: v(&s.qd),
             theta: v(&s.theta),
@@ -625,8 +653,9 @@ fn serve_records_what_the_monitor_took() {
         };
         let o = mon.step(&robot, &mut ws, &st, &surfaces).unwrap();
         for (a, b) in o.mu.as_slice()[..n].iter().zip(&l.residual) {
-            assert!(
-                (a - b).abs() < 1e-9,
+            assert_eq!(
+                a.to_bits(),
+                b.to_bits(),
                 "t = {}: {a} replayed, {b} live",
                 s.time()
             );

@@ -71,9 +71,12 @@ pub struct JointStateStream {
     /// message indexes count them).
     pub len: usize,
     source: Source,
-    /// For [`JointStateStream::select_joints`]: the recording's joint count and, for each
-    /// selected joint, its index in the recording.
-    order: Option<(usize, Vec<usize>)>,
+    /// For [`JointStateStream::select_joints`]: the recording's joint count (every array
+    /// must have as many entries, or none) and, unless the selection is the recording's own
+    /// order, each selected joint's index in the recording.
+    order: Option<(usize, Option<Vec<usize>>)>,
+    /// The recording's joint names, as recorded.
+    recorded: Vec<String>,
 }
 
 impl JointStateStream {
@@ -88,6 +91,7 @@ impl JointStateStream {
         let states = std::mem::take(&mut info.joint_states);
         Ok(JointStateStream {
             name,
+            recorded: info.joint_names.clone(),
             info,
             len: states.len(),
             source: Source::Loaded(states),
@@ -159,7 +163,6 @@ impl JointStateStream {
         info.channels.push((ch.topic.clone(), schema));
         Some(JointStateStream {
             name: name.to_owned(),
-            info,
             len: expected,
             source: Source::Chunks {
                 file,
@@ -169,6 +172,8 @@ impl JointStateStream {
                 expected,
             },
             order: None,
+            recorded: info.joint_names.clone(),
+            info,
         })
     }
 
@@ -177,10 +182,27 @@ impl JointStateStream {
     /// say) are left out. An error names the joints the recording does not have. A recording
     /// without joint names is taken to be in the order of `names`.
     pub fn select_joints(&mut self, names: &[String]) -> Result<(), LogError> {
-        let have = &self.info.joint_names;
+        let have = &self.recorded;
+        let error = |message: String| LogError::MissingChannel {
+            file: self.name.clone(),
+            channel: self
+                .info
+                .channels
+                .first()
+                .map_or_else(|| JOINT_STATE.to_owned(), |(topic, _)| topic.clone()),
+            message,
+        };
+        if let Some(twice) = names
+            .iter()
+            .find(|n| have.iter().filter(|h| h == n).count() > 1)
+        {
+            return Err(error(format!(
+                "joint {twice:?} appears twice in the recording ({have:?})"
+            )));
+        }
         if have.is_empty() || have.as_slice() == names {
+            self.order = Some((names.len(), None));
             self.info.joint_names = names.to_vec();
-            self.order = None;
             return Ok(());
         }
         let order: Vec<Option<usize>> = names
@@ -193,17 +215,11 @@ impl JointStateStream {
             .filter_map(|(n, o)| o.is_none().then_some(n))
             .collect();
         if !missing.is_empty() {
-            return Err(LogError::MissingChannel {
-                file: self.name.clone(),
-                channel: self
-                    .info
-                    .channels
-                    .first()
-                    .map_or_else(|| JOINT_STATE.to_owned(), |(topic, _)| topic.clone()),
-                message: format!("it has no joint {missing:?} (its joints are {have:?})"),
-            });
+            return Err(error(format!(
+                "it has no joint {missing:?} (its joints are {have:?})"
+            )));
         }
-        self.order = Some((have.len(), order.into_iter().flatten().collect()));
+        self.order = Some((have.len(), Some(order.into_iter().flatten().collect())));
         self.info.joint_names = names.to_vec();
         Ok(())
     }
@@ -229,8 +245,13 @@ impl JointStateStream {
         let mut take = |m: &JointStateMsg, index: usize| -> Result<bool, LogError> {
             let m = match order {
                 None => m,
-                Some((n, order)) => {
-                    select(m, *n, order, &mut selected).map_err(|e| bad(index, e))?;
+                Some((n, None)) => {
+                    check_lengths(m, *n).map_err(|e| bad(index, e))?;
+                    m
+                }
+                Some((n, Some(order))) => {
+                    check_lengths(m, *n).map_err(|e| bad(index, e))?;
+                    select(m, order, &mut selected);
                     &selected
                 }
             };
@@ -343,29 +364,28 @@ impl JointStateStream {
     }
 }
 
-/// Fills `out` with the joints `order` of `m`, a message of `n` joints; an array left empty
-/// (a ROS message without efforts, say) stays empty.
-fn select(
-    m: &JointStateMsg,
-    n: usize,
-    order: &[usize],
-    out: &mut JointStateMsg,
-) -> Result<(), String> {
-    out.timestamp = m.timestamp;
-    out.t = m.t;
-    for (k, (v, o)) in m.arrays().into_iter().zip(out.arrays_mut()).enumerate() {
-        o.clear();
-        if v.is_empty() {
-            continue;
-        }
-        if v.len() != n {
+/// Every array of `m` has `n` entries or none (a ROS message without efforts, say).
+fn check_lengths(m: &JointStateMsg, n: usize) -> Result<(), String> {
+    for (k, v) in m.arrays().into_iter().enumerate() {
+        if !v.is_empty() && v.len() != n {
             return Err(format!(
                 "{} has {} values for the recording's {n} joints",
                 JointStateMsg::ARRAY_NAMES[k],
                 v.len()
             ));
         }
-        o.extend(order.iter().map(|&i| v[i]));
     }
     Ok(())
+}
+
+/// Fills `out` with the joints `order` of `m`; an empty array stays empty.
+fn select(m: &JointStateMsg, order: &[usize], out: &mut JointStateMsg) {
+    out.timestamp = m.timestamp;
+    out.t = m.t;
+    for (v, o) in m.arrays().into_iter().zip(out.arrays_mut()) {
+        o.clear();
+        if !v.is_empty() {
+            o.extend(order.iter().map(|&i| v[i]));
+        }
+    }
 }

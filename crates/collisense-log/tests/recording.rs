@@ -913,11 +913,35 @@ fn streamed_joint_states_come_in_the_order_asked_for() {
         rec.joint_state(&m).unwrap();
     }
     rec.finish().unwrap();
-    let mut s = JointStateStream::open(&short).unwrap();
+    // in another order, or in the recording's own
+    for names in [&wanted, &recorded] {
+        let mut s = JointStateStream::open(&short).unwrap();
+        s.select_joints(names).unwrap();
+        let e = s.for_each(|_, _| true).unwrap_err().to_string();
+        assert!(
+            e.contains("message 4") && e.contains("qd has 3 values for the recording's 4 joints"),
+            "{e}"
+        );
+    }
+    // A second selection is made against the recording's names, not the first selection's.
+    let mut s = JointStateStream::open(&finished).unwrap();
     s.select_joints(&wanted).unwrap();
-    let e = s.for_each(|_, _| true).unwrap_err().to_string();
-    assert!(
-        e.contains("message 4") && e.contains("qd has 3 values for the recording's 4 joints"),
-        "{e}"
-    );
+    s.select_joints(&["elbow".into(), "wrist".into()]).unwrap();
+    s.for_each(|k, m| {
+        assert_eq!(m.q, vec![sent[k].q[3], sent[k].q[0]]);
+        true
+    })
+    .unwrap();
+    // A joint recorded twice is ambiguous.
+    let twice = dir.path().join("twice.mcap");
+    let doubled: Vec<String> = ["wrist", "elbow", "wrist"].map(String::from).to_vec();
+    let mut rec = Recorder::create(&twice, &doubled, &RecordOptions::default()).unwrap();
+    rec.joint_state(&joint_state(0, 3, &mut g)).unwrap();
+    rec.finish().unwrap();
+    let mut s = JointStateStream::open(&twice).unwrap();
+    let e = s
+        .select_joints(&["elbow".into(), "wrist".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("joint \"wrist\" appears twice"), "{e}");
 }

@@ -322,6 +322,7 @@ impl MonitorsFile {
     }
 }
 
+#[derive(Clone)]
 enum Core<const N: usize> {
     Momentum(MomentumObserver<N>),
     Velocity(VelocityObserver<N>),
@@ -350,6 +351,7 @@ pub struct MonitorOutput<const N: usize> {
 }
 
 /// A running monitor: method, detector, isolation and identification settings.
+#[derive(Clone)]
 pub struct Monitor<const N: usize> {
     /// Label.
     pub name: String,

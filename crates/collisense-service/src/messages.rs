@@ -91,7 +91,8 @@ pub mod status {
     pub const OUT_OF_RANGE: u32 = 1 << 1;
     /// The sample was refused: `dof` is not the model's joint count.
     pub const WRONG_DOF: u32 = 1 << 2;
-    /// The sample was refused: its time does not advance past the previous sample's.
+    /// The sample was refused: its time does not advance past the previous sample's, or it
+    /// jumps by more than `max_gap_ms` and no second sample has confirmed the new time yet.
     pub const BAD_TIME: u32 = 1 << 3;
     /// Cycles were missed before this sample (`gap` of them): the observer integrated over
     /// the real time since the last sample.
@@ -101,9 +102,10 @@ pub mod status {
     /// Older than the previous sample: answered, not processed.
     pub const REORDERED: u32 = 1 << 6;
     /// The stream started again on this sample, and the observer was re-initialised: a new
-    /// publisher appeared, `seq` went back while time went on, or time jumped by more than
-    /// `max_gap_ms` either way (a silence, or a bad stamp) since the last sample taken.
-    /// A latched collision stays latched, with its stamp.
+    /// publisher took over, `seq` went back while time went on, or time jumped by more than
+    /// `max_gap_ms` either way since the last sample taken (a silence, a clock set) and this
+    /// sample confirmed it. A refused sample starts nothing. A latched collision stays
+    /// latched, with its stamp.
     pub const RESTARTED: u32 = 1 << 7;
     /// The MCAP recorder could not keep up and dropped samples (the loop never waits for it).
     pub const RECORDING_DROPPED: u32 = 1 << 8;

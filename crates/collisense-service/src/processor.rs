@@ -63,6 +63,11 @@ pub struct Processor {
     last_seq: Option<u64>,
     /// The stamp of the last sample the monitor took.
     last_stamp_ns: u64,
+    /// The stamp of the last sample received in order (taken or not), for telling a publisher
+    /// that counts again from a reordered sample.
+    last_in_order_ns: u64,
+    /// A sample whose time jumped beyond max_gap, held back until a second one confirms it.
+    pending_jump_ns: Option<u64>,
     epoch_ns: u64,
     /// The latched collision's first crossing on the monotonic clock (0: none), kept apart
     /// from the stream's epoch, which a restart moves.
@@ -97,6 +102,8 @@ impl Processor {
             surfaces,
             last_seq: None,
             last_stamp_ns: 0,
+            last_in_order_ns: 0,
+            pending_jump_ns: None,
             epoch_ns: 0,
             collision_stamp_ns: 0,
             max_gap_ns: (max_gap_ms * 1e6) as u64,
@@ -129,25 +136,27 @@ impl Processor {
         self.last_seq = None;
     }
 
-    /// Answers one joint state. `new_publisher` is true when the transport saw the sample
-    /// come from a publisher other than the previous sample's.
+    /// Answers one joint state. `new_publisher` is true when the sample comes from a publisher
+    /// that is to take the stream over ([`Publishers`]): it restarts the stream, unless the
+    /// sample is refused, which leaves the stream as it was.
     pub fn process(&mut self, m: &JointStateMsg, new_publisher: bool) -> Answer {
         self.counters.received += 1;
         let n = self.robot.model.dof();
         let mut st = 0u32;
         let mut gap = 0u64;
-        // The sequence: duplicates and reordered samples are answered but not processed; a
-        // big step back, a new publisher, seq counting again while time goes on, or a jump
-        // of time either way longer than max_gap (a silence, or one bad stamp) is a restart.
-        // Time is measured against the last sample the monitor took, so a refused sample's
-        // stamp cannot hold the stream back.
+        // The sequence: duplicates and reordered samples are answered but not processed; a new
+        // publisher, a big step back of seq, or seq counting again while time goes on is a
+        // restart. So is a jump of time beyond max_gap either way (a silence, a clock set, a
+        // bad stamp), measured against the last sample the monitor took, once a second
+        // sample confirms the new time: the first is held back (BAD_TIME), so one bad stamp
+        // costs that sample and nothing else.
         let restart = match self.last_seq {
             None => true,
             Some(last) => {
                 let jumped = m.stamp_ns.abs_diff(self.last_stamp_ns) > self.max_gap_ns;
-                let recounted = m.seq < last && m.stamp_ns > self.last_stamp_ns;
+                let recounted = m.seq < last && m.stamp_ns > self.last_in_order_ns;
                 let far_back = m.seq < last && last - m.seq > REORDER_WINDOW;
-                if new_publisher || far_back || recounted || jumped {
+                if new_publisher || far_back || recounted {
                     true
                 } else if m.seq == last {
                     st |= status::DUPLICATE;
@@ -157,16 +166,33 @@ impl Processor {
                     st |= status::REORDERED;
                     self.counters.reordered += 1;
                     false
+                } else if jumped {
+                    let confirmed = self
+                        .pending_jump_ns
+                        .is_some_and(|p| m.stamp_ns > p && m.stamp_ns - p <= self.max_gap_ns);
+                    if !confirmed {
+                        self.pending_jump_ns = Some(m.stamp_ns);
+                        st |= status::BAD_TIME;
+                    }
+                    confirmed
                 } else {
                     gap = m.seq - last - 1;
                     false
                 }
             }
         };
+        // A restart that the sample's refusal undoes: the stream as it was.
+        let before = (restart && self.last_seq.is_some()).then(|| {
+            (
+                self.monitor.clone(),
+                self.last_seq,
+                self.last_in_order_ns,
+                self.epoch_ns,
+            )
+        });
         if restart {
             if self.last_seq.is_some() {
                 st |= status::RESTARTED;
-                self.counters.restarts += 1;
             }
             self.monitor.reset_observer();
             self.epoch_ns = m.stamp_ns;
@@ -185,6 +211,7 @@ impl Processor {
         // counts cycles that never arrived.
         if st & (status::DUPLICATE | status::REORDERED) == 0 {
             self.last_seq = Some(m.seq);
+            self.last_in_order_ns = m.stamp_ns;
         }
         let mut error = None;
         let mut answer = self.last_answer;
@@ -208,15 +235,29 @@ impl Processor {
             }
         }
         if restart && st & status::REFUSED != 0 {
-            // Nothing valid yet in this stream: the next sample starts it again.
-            self.last_seq = None;
+            match before {
+                // A refused sample starts nothing: the stream goes on as it was.
+                Some((monitor, seq, in_order, epoch)) => {
+                    self.monitor = monitor;
+                    self.last_seq = seq;
+                    self.last_in_order_ns = in_order;
+                    self.epoch_ns = epoch;
+                    st &= !status::RESTARTED;
+                }
+                // Nothing valid yet in this stream: the next sample starts it.
+                None => self.last_seq = None,
+            }
         }
         if st & status::REFUSED != 0 {
             self.counters.refused += 1;
             refuse(&mut answer);
             state = None;
         } else {
+            if st & status::RESTARTED != 0 {
+                self.counters.restarts += 1;
+            }
             self.last_stamp_ns = m.stamp_ns;
+            self.pending_jump_ns = None;
         }
         answer.seq = m.seq;
         answer.stamp_ns = m.stamp_ns;
@@ -397,8 +438,10 @@ pub enum Source {
     Replaced,
 }
 
-/// Which publisher the stream follows: the newest. A replaced publisher whose successor has
-/// been silent longer than `max_gap_ns` takes the stream back.
+/// Which publisher the stream follows: the newest whose sample the monitor took. A new
+/// publisher takes the stream over with its first sample the monitor takes (a stray one whose
+/// samples are all refused never does); a replaced one takes it back once its successor has
+/// been silent longer than max_gap, by the samples' stamps.
 #[derive(Clone, Debug)]
 pub struct Publishers<Id> {
     current: Option<(Id, u64)>,
@@ -418,18 +461,27 @@ impl<Id: Copy + PartialEq> Publishers<Id> {
         }
     }
 
-    /// Classifies a sample of publisher `id` received at `now_ns` (monotonic).
-    pub fn classify(&mut self, id: Id, now_ns: u64) -> Source {
+    /// Classifies a sample of publisher `id` stamped `stamp_ns`.
+    pub fn classify(&self, id: Id, stamp_ns: u64) -> Source {
         match self.current {
-            Some((c, _)) if c == id => {
-                self.current = Some((id, now_ns));
-                Source::Current
-            }
-            Some((c, last)) => {
-                let silent = now_ns.saturating_sub(last) > self.max_gap_ns;
+            Some((c, _)) if c == id => Source::Current,
+            Some((_, last)) => {
+                let silent = stamp_ns.saturating_sub(last) > self.max_gap_ns;
                 if self.replaced.contains(&Some(id)) && !silent {
-                    return Source::Replaced;
+                    Source::Replaced
+                } else {
+                    Source::New
                 }
+            }
+            None => Source::New,
+        }
+    }
+
+    /// The monitor took a sample of `id` stamped `stamp_ns`: `id` has the stream.
+    pub fn took(&mut self, id: Id, stamp_ns: u64) {
+        match self.current {
+            Some((c, _)) if c == id => {}
+            Some((c, _)) => {
                 self.replaced.iter_mut().for_each(|r| {
                     if *r == Some(id) {
                         *r = None;
@@ -437,13 +489,9 @@ impl<Id: Copy + PartialEq> Publishers<Id> {
                 });
                 self.replaced[self.next] = Some(c);
                 self.next = (self.next + 1) % REPLACED_PUBLISHERS;
-                self.current = Some((id, now_ns));
-                Source::New
             }
-            None => {
-                self.current = Some((id, now_ns));
-                Source::New
-            }
+            None => {}
         }
+        self.current = Some((id, stamp_ns));
     }
 }

@@ -90,7 +90,54 @@ pub const INPUT_BATCH: usize = 512;
 enum Rec {
     /// A sample the monitor took: the joint state it stepped on, and the answer.
     Sample(Box<(JointState<MAX_DOF>, u32, MonitorMsg)>),
-    Event(EventMsg),
+    /// An event at a monotonic stamp [ns] (its `timestamp` is set by the recorder).
+    Event(u64, EventMsg),
+}
+
+/// Refused samples go to the recording as events, at most one a second of each kind of
+/// refusal (a replaced publisher that never stops must not flood the recording), each saying
+/// how many of its kind were left out since the last.
+#[derive(Default)]
+struct RefusedNotes {
+    last: BTreeMap<u32, (Instant, u64)>,
+}
+
+impl RefusedNotes {
+    /// The event for a refused sample of `status`, if one is due.
+    fn note(
+        &mut self,
+        seq: u64,
+        status: u32,
+        error: Option<&collisense_core::SampleError>,
+        monitor: &str,
+    ) -> Option<EventMsg> {
+        let now = Instant::now();
+        let e = self
+            .last
+            .entry(status)
+            .or_insert((now - Duration::from_secs(10), 0));
+        if now.duration_since(e.0) < Duration::from_secs(1) {
+            e.1 += 1;
+            return None;
+        }
+        let more = std::mem::take(&mut e.1);
+        e.0 = now;
+        Some(EventMsg {
+            timestamp: Stamp::default(),
+            kind: "refused".into(),
+            monitor: Some(monitor.to_owned()),
+            text: format!(
+                "seq {seq}: {}{}{}",
+                crate::messages::status::names(status).join(","),
+                error.map(|e| format!(": {e}")).unwrap_or_default(),
+                if more > 0 {
+                    format!(" ({more} more refused so since the last note)")
+                } else {
+                    String::new()
+                }
+            ),
+        })
+    }
 }
 
 struct RecorderThread {
@@ -115,32 +162,58 @@ fn start_recorder(
         .name("collisense-record".into())
         .spawn(move || -> Result<u64, String> {
             let mut n = 0u64;
+            // Times are from the first item recorded (its monotonic stamp is in a note), so
+            // that they keep full precision and replay computes what the stream computed.
+            let mut origin: Option<u64> = None;
             // A recording's time only advances (readers refuse one that goes back): samples
-            // older than the last recorded one (reordered, or from a publisher that restarted
-            // its clock) are counted and noted, not written.
-            let mut last_t = f64::NEG_INFINITY;
+            // older than the last recorded one (from a publisher whose clock is behind) are
+            // counted and noted, not written.
+            let mut last = 0u64;
             let mut skipped = 0u64;
+            // (time since the origin, None before it; the origin)
+            let mut since =
+                |stamp_ns: u64, rec: &mut Recorder<_>| -> Result<(Option<u64>, u64), String> {
+                    let o = match origin {
+                        Some(o) => o,
+                        None => {
+                            origin = Some(stamp_ns);
+                            rec.event(&EventMsg {
+                                timestamp: Stamp::default(),
+                                kind: "note".into(),
+                                monitor: None,
+                                text: format!("time 0 is CLOCK_MONOTONIC {stamp_ns} ns"),
+                            })
+                            .map_err(|e| e.to_string())?;
+                            stamp_ns
+                        }
+                    };
+                    Ok((stamp_ns.checked_sub(o), o))
+                };
             for item in rx {
                 match item {
                     Rec::Sample(b) => {
                         let (js, dof, mo) = *b;
-                        let (a, b) = to_log(&js, dof, &mo);
-                        let t = a.t.unwrap_or(0.0);
-                        if t < last_t {
+                        let (rel, o) = since(mo.stamp_ns, &mut rec)?;
+                        let Some(rel) = rel.filter(|&r| r >= last) else {
                             skipped += 1;
                             continue;
-                        }
-                        last_t = t;
+                        };
+                        last = rel;
+                        let (a, b) = to_log(&js, dof, &mo, rel, o);
                         rec.joint_state(&a).map_err(|e| e.to_string())?;
                         rec.monitor(&monitor, &b).map_err(|e| e.to_string())?;
                         n += 1;
                     }
-                    Rec::Event(e) => rec.event(&e).map_err(|e| e.to_string())?,
+                    Rec::Event(stamp_ns, mut e) => {
+                        let rel = since(stamp_ns, &mut rec)?.0.unwrap_or(0);
+                        e.timestamp = stamp(rel);
+                        rec.event(&e).map_err(|e| e.to_string())?
+                    }
                 }
             }
             if skipped > 0 {
                 rec.event(&EventMsg {
-                    timestamp: Stamp::from_secs(last_t.max(0.0)),
+                    timestamp: stamp(last),
                     kind: "note".into(),
                     monitor: None,
                     text: if skipped == 1 {
@@ -160,19 +233,31 @@ fn start_recorder(
     Ok(RecorderThread { tx, handle })
 }
 
+/// A stamp of `ns` nanoseconds, exactly.
+fn stamp(ns: u64) -> Stamp {
+    Stamp {
+        sec: (ns / 1_000_000_000) as u32,
+        nsec: (ns % 1_000_000_000) as u32,
+    }
+}
+
 /// The recorded joint state is the one the monitor stepped on (arrays the sender left out
-/// filled in as the monitor filled them), stamped with the sample's monotonic time, so a
-/// replay of the recording computes what the service answered.
+/// filled in as the monitor filled them), at `rel_ns` after the recording's `origin_ns`, so
+/// that a replay of the recording computes what the service answered (to the bit, up to the
+/// first restart, which the recording notes as an event).
 fn to_log(
     js: &JointState<MAX_DOF>,
     dof: u32,
     mo: &MonitorMsg,
+    rel_ns: u64,
+    origin_ns: u64,
 ) -> (collisense_log::JointStateMsg, collisense_log::MonitorMsg) {
     let n = (dof as usize).min(MAX_DOF);
-    let t = mo.stamp_ns as f64 * 1e-9;
+    // As the processor computes its times: an integer difference of stamps, then seconds.
+    let t = rel_ns as i64 as f64 * 1e-9;
     let v = |x: &collisense_core::JointVector<MAX_DOF>| x.as_slice()[..n].to_vec();
     let a = collisense_log::JointStateMsg {
-        timestamp: Stamp::from_secs(t),
+        timestamp: stamp(rel_ns),
         t: Some(t),
         q: v(&js.q),
         qd: v(&js.qd),
@@ -185,14 +270,15 @@ fn to_log(
     let k = if mo.scalar != 0 { 1 } else { m };
     let link = mo.contact_link_name();
     let b = collisense_log::MonitorMsg {
-        timestamp: Stamp::from_secs(t),
+        timestamp: stamp(rel_ns),
         residual: mo.residual[..k].to_vec(),
         contact: mo.contact != 0,
         collision: mo.collision != 0,
         collision_joints: (0..m)
             .map(|i| mo.collision_joints & (1 << i) != 0)
             .collect(),
-        collision_time: (mo.collision_stamp_ns != 0).then_some(mo.collision_stamp_ns as f64 * 1e-9),
+        collision_time: (mo.collision_stamp_ns != 0)
+            .then(|| mo.collision_stamp_ns.wrapping_sub(origin_ns) as i64 as f64 * 1e-9),
         contact_link: (!link.is_empty()).then(|| link.to_owned()),
         consistent: mo.consistent != 0,
         wrench: (mo.has_wrench != 0).then(|| collisense_log::WrenchMsg {
@@ -281,6 +367,7 @@ pub fn run(
     let mut publishers = Publishers::new(cfg.max_gap_ms);
     // Set when the recorder has gone (its error comes at the end).
     let mut recorder_gone = false;
+    let mut refused_notes = RefusedNotes::default();
     let mut slog = StatusLog {
         last: BTreeMap::new(),
     };
@@ -313,13 +400,15 @@ pub fn run(
             let m = *sample.payload();
             let publisher = sample.header().publisher_id();
             drop(sample);
-            let source = publishers.classify(publisher, ipc::monotonic_ns());
             let (mut out, error, state) = match mode {
                 Mode::Monitor => {
-                    let a = match source {
+                    let a = match publishers.classify(publisher, m.stamp_ns) {
                         Source::Replaced => processor.replaced(&m),
                         s => processor.process(&m, s == Source::New),
                     };
+                    if a.state.is_some() {
+                        publishers.took(publisher, m.stamp_ns);
+                    }
                     (a.msg, a.error, a.state)
                 }
                 Mode::Echo => {
@@ -340,23 +429,33 @@ pub fn run(
             if pending_drop {
                 out.status |= status::RECORDING_DROPPED;
             }
-            if let Some(r) = &recorder {
+            if let (Some(r), false) = (&recorder, recorder_gone) {
+                if out.status & status::RESTARTED != 0 {
+                    let _ = r.tx.try_send(Rec::Event(
+                        m.stamp_ns,
+                        EventMsg {
+                            timestamp: Stamp::default(),
+                            kind: "restart".into(),
+                            monitor: Some(monitor_name.clone()),
+                            text: format!(
+                                "seq {}: the stream started again (observer re-initialised)",
+                                m.seq
+                            ),
+                        },
+                    ));
+                }
                 // The samples the monitor took, as it took them; of the others, why not.
                 let item = match state {
-                    Some(s) => Rec::Sample(Box::new((s, m.dof, out))),
-                    None => Rec::Event(EventMsg {
-                        timestamp: Stamp::from_secs(m.stamp_ns as f64 * 1e-9),
-                        kind: "refused".into(),
-                        monitor: Some(monitor_name.clone()),
-                        text: format!(
-                            "seq {}: {}{}",
-                            m.seq,
-                            status::names(out.status).join(","),
-                            error.map(|e| format!(": {e}")).unwrap_or_default()
-                        ),
-                    }),
+                    Some(s) => Some(Rec::Sample(Box::new((s, m.dof, out)))),
+                    None => refused_notes
+                        .note(m.seq, out.status, error.as_ref(), &monitor_name)
+                        .map(|e| Rec::Event(m.stamp_ns, e)),
                 };
-                match r.tx.try_send(item) {
+                let sent = match item {
+                    Some(item) => r.tx.try_send(item),
+                    None => Ok(()),
+                };
+                match sent {
                     Ok(()) => pending_drop = false,
                     Err(e) => {
                         if matches!(e, TrySendError::Disconnected(_)) && !recorder_gone {
@@ -399,12 +498,15 @@ pub fn run(
                 );
                 log(&text);
                 if let Some(r) = &recorder {
-                    let _ = r.tx.try_send(Rec::Event(EventMsg {
-                        timestamp: Stamp::from_secs(out.stamp_ns as f64 * 1e-9),
-                        kind: "collision".into(),
-                        monitor: Some(monitor_name.clone()),
-                        text,
-                    }));
+                    let _ = r.tx.try_send(Rec::Event(
+                        out.stamp_ns,
+                        EventMsg {
+                            timestamp: Stamp::default(),
+                            kind: "collision".into(),
+                            monitor: Some(monitor_name.clone()),
+                            text,
+                        },
+                    ));
                 }
             }
             if out.status != 0 {

@@ -238,8 +238,11 @@ fn restarts_reinitialise_the_observer() {
     }
     let b = p.process(&sample(&r, 50, T0 + 300 * MS, 0.0, 1), true).msg;
     assert_eq!(b.status, status::RESTARTED);
-    // 3. a silence longer than max_gap_ms (100 ms)
+    // 3. a silence longer than max_gap_ms (100 ms): the first sample after it is held back,
+    // the second confirms the new time and restarts
     let c = p.process(&sample(&r, 51, T0 + 500 * MS, 0.0, 1), false).msg;
+    assert_eq!(c.status, status::BAD_TIME);
+    let c = p.process(&sample(&r, 52, T0 + 501 * MS, 0.0, 1), false).msg;
     assert_eq!(c.status, status::RESTARTED);
     // a gap shorter than max_gap_ms is a gap, not a restart
     let d = p.process(&sample(&r, 60, T0 + 509 * MS, 0.0, 1), false).msg;
@@ -314,45 +317,97 @@ fn reset_clears_the_latch() {
     assert_eq!(last.contact_body, -1);
 }
 
-/// One sample stamped far off (an hour ahead, or zero) restarts the stream, and the next good
-/// sample restarts it again at the right time: the stream goes on, where it used to refuse
-/// every later sample as BAD_TIME until the clock caught up with the bad stamp.
+/// One sample stamped far off (an hour ahead, or zero) is held back as BAD_TIME and the
+/// stream goes on untouched, where it used to restart on it (and then refuse every later
+/// sample until the clock caught up with the bad stamp, before that was mended).
 #[test]
-fn one_bad_stamp_does_not_hold_the_stream() {
+fn one_bad_stamp_costs_that_sample_only() {
     let r = robot();
     for bad_stamp in [T0 + 3_600_000 * MS, 0] {
         let mut p = Processor::new(r.clone(), &config(100.0), "test", 100.0).unwrap();
-        for k in 0..11u64 {
+        // the reference never sees cycle 11
+        let mut clean = Processor::new(r.clone(), &config(100.0), "test", 100.0).unwrap();
+        for k in 0..100u64 {
+            let s = sample(&r, k, T0 + k * MS, if k > 5 { 3.0 } else { 0.0 }, 0);
+            if k == 11 {
+                let mut bad = s;
+                bad.stamp_ns = bad_stamp;
+                let a = p.process(&bad, false).msg;
+                assert_eq!(a.status, status::BAD_TIME, "{:?}", status::names(a.status));
+                continue;
+            }
+            let a = p.process(&s, false).msg;
+            assert_eq!(a.status, 0, "k = {k}: {:?}", status::names(a.status));
+            let b = clean.process(&s, false).msg;
             assert_eq!(
-                p.process(&sample(&r, k, T0 + k * MS, 0.0, 0), false)
-                    .msg
-                    .status,
-                0
+                a.residual[..7],
+                b.residual[..7],
+                "k = {k}: the bad stamp moved the observer"
             );
         }
-        let a = p.process(&sample(&r, 11, bad_stamp, 0.0, 0), false).msg;
-        assert_eq!(a.status & status::RESTARTED, status::RESTARTED);
-        let b = p.process(&sample(&r, 12, T0 + 12 * MS, 0.0, 0), false).msg;
-        assert_eq!(b.status, status::RESTARTED, "{:?}", status::names(b.status));
-        for k in 13..100u64 {
-            let c = p.process(&sample(&r, k, T0 + k * MS, 0.0, 0), false).msg;
-            assert_eq!(c.status, 0, "k = {k}: {:?}", status::names(c.status));
-        }
-        assert_eq!(p.counters.restarts, 2);
+        assert_eq!((p.counters.restarts, p.counters.missed), (0, 0));
     }
-    // A refused sample's stamp is not the stream's time: one just behind is refused alone.
+    // A refused sample's stamp is not the stream's time: one just behind it is taken.
     let mut p = Processor::new(r.clone(), &config(100.0), "test", 100.0).unwrap();
     for k in 0..10u64 {
         p.process(&sample(&r, k, T0 + k * MS, 0.0, 0), false);
     }
-    let mut nan = sample(&r, 10, T0 + 500 * MS, 0.0, 0);
+    let mut nan = sample(&r, 10, T0 + 50 * MS, 0.0, 0);
     nan.q[0] = f64::NAN;
-    assert_eq!(
-        p.process(&nan, false).msg.status & status::NON_FINITE,
-        status::NON_FINITE
-    );
+    assert_eq!(p.process(&nan, false).msg.status, status::NON_FINITE);
     let d = p.process(&sample(&r, 11, T0 + 11 * MS, 0.0, 0), false).msg;
     assert_eq!(d.status, 0, "{:?}", status::names(d.status));
+}
+
+/// A late sample after a refused one is reordered, not a publisher counting again (the
+/// seq and the stamp compared are those of the last sample in order, refused or not).
+#[test]
+fn a_late_sample_after_a_refused_one_is_reordered() {
+    let r = robot();
+    let mut p = Processor::new(r.clone(), &config(100.0), "test", 100.0).unwrap();
+    for k in 0..10u64 {
+        p.process(&sample(&r, k, T0 + k * MS, 0.0, 0), false);
+    }
+    let mut nan = sample(&r, 11, T0 + 11 * MS, 0.0, 0);
+    nan.qd[0] = f64::NAN;
+    assert_eq!(
+        p.process(&nan, false).msg.status,
+        status::GAP | status::NON_FINITE
+    );
+    let late = p.process(&sample(&r, 10, T0 + 10 * MS, 0.0, 0), false).msg;
+    assert_eq!(
+        late.status,
+        status::REORDERED,
+        "{:?}",
+        status::names(late.status)
+    );
+    let next = p.process(&sample(&r, 12, T0 + 12 * MS, 0.0, 0), false).msg;
+    assert_eq!(next.status, 0, "{:?}", status::names(next.status));
+    assert_eq!((p.counters.missed, p.counters.restarts), (1, 0));
+}
+
+/// A restart whose sample is refused (a new publisher sending the wrong joint count) leaves
+/// the stream as it was: no observer reset, and the old publisher's next sample goes on.
+#[test]
+fn a_refused_restart_leaves_the_stream_alone() {
+    let r = robot();
+    let mut p = Processor::new(r.clone(), &config(100.0), "test", 100.0).unwrap();
+    let mut clean = Processor::new(r.clone(), &config(100.0), "test", 100.0).unwrap();
+    for k in 0..200u64 {
+        let s = sample(&r, k, T0 + k * MS, if k > 50 { 4.0 } else { 0.0 }, 2);
+        if k % 20 == 10 {
+            let mut stray = s;
+            stray.seq = 7;
+            stray.dof = 6;
+            let a = p.process(&stray, true).msg;
+            assert_eq!(a.status, status::WRONG_DOF, "{:?}", status::names(a.status));
+        }
+        let a = p.process(&s, false).msg;
+        let b = clean.process(&s, false).msg;
+        assert_eq!(a.status, 0, "k = {k}: {:?}", status::names(a.status));
+        assert_eq!(a.residual[..7], b.residual[..7], "k = {k}");
+    }
+    assert_eq!(p.counters.restarts, 0);
 }
 
 /// A publisher that counts `seq` from 0 again while its time goes on restarted, however
@@ -430,52 +485,99 @@ fn the_collision_stamp_survives_a_restart_and_refusals_carry_no_estimate() {
     assert_eq!((d.new_collision, d.collision_stamp_ns), (1, T0 + 1050 * MS));
 }
 
-/// The stream follows the newest publisher: while a replaced one goes on publishing (a
-/// controller being restarted briefly runs twice), its samples are answered as REPLACED and
-/// leave the observer alone, where every switch used to restart it; once the new one has
-/// been silent longer than max_gap, an old one takes the stream back.
+/// The stream follows the newest publisher whose sample the monitor took: while a replaced
+/// one goes on publishing (a controller being restarted briefly runs twice), its samples
+/// are answered as REPLACED and leave the observer alone, where every switch used to restart
+/// it; a stray publisher whose samples are all refused never takes the stream; once the new
+/// one has been silent longer than max_gap (by the stamps), an old one takes it back.
 #[test]
 fn the_newest_publisher_has_the_stream() {
     use collisense_service::processor::{Publishers, Source};
     let mut p = Publishers::<u32>::new(100.0);
     assert_eq!(p.classify(1, 0), Source::New);
+    p.took(1, 0);
     assert_eq!(p.classify(1, MS), Source::Current);
+    p.took(1, MS);
+    // 2 sends, but the monitor refuses it: 1 keeps the stream
     assert_eq!(p.classify(2, 2 * MS), Source::New);
-    assert_eq!(p.classify(1, 3 * MS), Source::Replaced);
-    assert_eq!(p.classify(2, 4 * MS), Source::Current);
+    assert_eq!(p.classify(1, 3 * MS), Source::Current);
+    p.took(1, 3 * MS);
+    assert_eq!(p.classify(2, 4 * MS), Source::New);
+    p.took(2, 4 * MS);
+    assert_eq!(p.classify(1, 5 * MS), Source::Replaced);
+    assert_eq!(p.classify(2, 6 * MS), Source::Current);
+    p.took(2, 6 * MS);
     assert_eq!(p.classify(1, 50 * MS), Source::Replaced);
-    // publisher 2 went quiet at 4 ms: 1 is back after max_gap
-    assert_eq!(p.classify(1, 105 * MS), Source::New);
-    assert_eq!(p.classify(2, 106 * MS), Source::Replaced);
-    assert_eq!(p.classify(3, 107 * MS), Source::New);
-    assert_eq!(p.classify(1, 108 * MS), Source::Replaced);
+    // 2's last sample was at 6 ms: 1 is back after max_gap
+    assert_eq!(p.classify(1, 107 * MS), Source::New);
+    p.took(1, 107 * MS);
+    assert_eq!(p.classify(2, 108 * MS), Source::Replaced);
+    assert_eq!(p.classify(3, 109 * MS), Source::New);
 
-    // In the processor: the old publisher's interleaved samples change nothing.
+    // In the processor: a stream that switches publishers at k = 100 during a push, with and
+    // without the old controller's interleaved samples: the same residual, bit for bit.
     let r = robot();
     let mut reference = Processor::new(r.clone(), &config(2.0), "test", 100.0).unwrap();
     let mut both = Processor::new(r.clone(), &config(2.0), "test", 100.0).unwrap();
     let mut pubs = Publishers::<u32>::new(100.0);
     let mut detected = 0;
     for k in 0..300u64 {
-        let push = if k >= 150 { 10.0 } else { 0.0 };
+        let push = if k >= 80 { 10.0 } else { 0.0 };
         let s = sample(&r, k, T0 + k * MS, push, 3);
-        let a = reference.process(&s, k == 0).msg;
-        let src = pubs.classify(if k < 100 { 1 } else { 2 }, k * MS);
-        let b = both.process(&s, src == Source::New).msg;
-        // the new controller took over at rest (k = 100): the same residual from there on
-        for (x, y) in a.residual[..7].iter().zip(&b.residual[..7]) {
-            assert!((x - y).abs() < 1e-9, "k = {k}: {x} against {y}");
+        let a = reference.process(&s, k == 100).msg;
+        let id = if k < 100 { 1 } else { 2 };
+        let src = pubs.classify(id, s.stamp_ns);
+        let b = both.process(&s, src == Source::New && k > 0).msg;
+        if b.status & status::REFUSED == 0 {
+            pubs.took(id, s.stamp_ns);
         }
+        assert_eq!(a.residual[..7], b.residual[..7], "k = {k}");
+        assert_eq!(a.status, b.status, "k = {k}");
         detected += b.new_collision as u32;
         if k >= 100 {
-            // the old controller's last samples, half a cycle behind
-            let old = sample(&r, 1000 + k, T0 + k * MS + MS / 2, push, 3);
-            assert_eq!(pubs.classify(1, k * MS + MS / 2), Source::Replaced);
+            // the old controller's last samples, half a cycle later
+            let old = sample(&r, 1000 + k, s.stamp_ns + MS / 2, push, 3);
+            assert_eq!(pubs.classify(1, old.stamp_ns), Source::Replaced);
             let o = both.replaced(&old).msg;
             assert_eq!(o.status, status::REPLACED);
             assert!(o.residual.iter().all(|x| x.is_nan()));
         }
     }
-    assert_eq!(detected, 1, "the push was detected through the switch-over");
+    assert_eq!(detected, 1);
     assert_eq!(both.counters.restarts, 1);
+    assert_eq!(both.counters.refused, 200);
+}
+
+/// With isolation and a wrist sensor link both configured, the answer's wrench is the
+/// isolated link's, the link its name says (the wrist sensor's used to overwrite it); with
+/// isolation off, it is the wrist sensor's.
+#[test]
+fn the_wrench_belongs_to_the_link_named() {
+    let r = robot();
+    let mut both = config(2.0);
+    both.wrench_link = Some("lwr_flange".into());
+    let mut wrist_only = both.clone();
+    wrist_only.isolation = false;
+    let iso_only = config(2.0);
+    let mut last = Vec::new();
+    for cfg in [&both, &iso_only, &wrist_only] {
+        let mut p = Processor::new(r.clone(), cfg, "test", 100.0).unwrap();
+        let mut a = None;
+        for k in 0..300u64 {
+            let push = if k >= 200 { 10.0 } else { 0.0 };
+            a = Some(p.process(&sample(&r, k, T0 + k * MS, push, 3), false).msg);
+        }
+        let a = a.unwrap();
+        assert_eq!((a.collision, a.has_wrench), (1, 1));
+        last.push(a);
+    }
+    let (b, i, w) = (&last[0], &last[1], &last[2]);
+    assert_eq!(b.contact_link_name(), "lwr_link_4");
+    assert_eq!(
+        (b.force, b.moment),
+        (i.force, i.moment),
+        "the isolated link's wrench"
+    );
+    assert_eq!(w.contact_link_name(), "");
+    assert_ne!(w.force, i.force, "the wrist sensor's wrench is another one");
 }
