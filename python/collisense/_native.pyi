@@ -481,6 +481,9 @@ def contact_link(model: Model, mu: ArrayLike, threshold: float | ArrayLike) -> t
 def line_of_action(force: ArrayLike, moment: ArrayLike) -> tuple[_Vec, _Vec] | None:
     """Line of action (63)-(64) of a pure force: (closest point r_d, unit direction), None for zero force."""
 
+def contact_on_axis(force: ArrayLike, moment: ArrayLike, axis: ArrayLike) -> dict[str, float | _Vec] | None:
+    """Contact point on a known axis (75)-(77) from a wrench about a point of it: {nu, point, lambda, error}, or None."""
+
 def isolate(
     model: Model,
     q: ArrayLike,

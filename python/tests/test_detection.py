@@ -868,3 +868,22 @@ def test_estimate_payload_errors(lwr):
         cs.estimate_payload(lwr, Q, MU, "gripper")
     with pytest.raises(KeyError):
         cs.virtual_wrist_sensor(lwr, Q[0], "gripper", MU[0])
+
+
+def test_contact_on_axis():
+    """(75)-(77): a force through a point of the axis is found there with no error; a line
+    passing the axis at 2 cm gives that error; a line parallel to the axis gives None."""
+    for x, f in [(0.187, [0.0, 0.0, -9.81]), (0.437, [3.0, -2.0, 5.0])]:
+        p = np.array([x, 0.0, 0.0])
+        c = cs.contact_on_axis(f, np.cross(p, f), [1.0, 0.0, 0.0])
+        assert abs(c["nu"] - x) < 1e-12 and c["error"] < 1e-12
+        np.testing.assert_allclose(c["point"], p, atol=1e-12)
+    p = np.array([0.3, 0.0, 0.02])
+    f = np.array([0.0, 4.0, 0.0])
+    c = cs.contact_on_axis(f, np.cross(p, f), [2.0, 0.0, 0.0])
+    assert abs(c["nu"] - 0.3) < 1e-12 and abs(c["error"] - 0.02) < 1e-12
+    np.testing.assert_allclose(c["point"], [0.3, 0.0, 0.0], atol=1e-12)
+    assert cs.contact_on_axis([5.0, 0.0, 0.0], np.cross([0.0, 0.1, 0.0], [5.0, 0.0, 0.0]), [1.0, 0.0, 0.0]) is None
+    assert cs.contact_on_axis(np.zeros(3), np.ones(3), [1.0, 0.0, 0.0]) is None
+    with pytest.raises(ValueError, match="axis"):
+        cs.contact_on_axis(f, f, [1.0, 0.0])

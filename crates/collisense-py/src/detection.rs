@@ -519,6 +519,37 @@ pub fn line_of_action<'py>(
     }))
 }
 
+/// The contact point on a known axis of a link (75)-(77), from a wrench (f, m about a point
+/// of the axis, the link frame's origin for external_wrench) and the axis direction:
+/// {"nu": distance along the unit axis, "point": nu * axis/|axis|, "lambda": the parameter
+/// along the line of action, "error": (77)}, or None for a zero force or a line parallel to
+/// the axis.
+#[pyfunction]
+pub fn contact_on_axis<'py>(
+    py: Python<'py>,
+    force: &Bound<'py, PyAny>,
+    moment: &Bound<'py, PyAny>,
+    axis: &Bound<'py, PyAny>,
+) -> PyResult<Option<Bound<'py, PyDict>>> {
+    let f = vec3(force, "force")?;
+    let m = vec3(moment, "moment")?;
+    let e = vec3(axis, "axis")?;
+    let Some(c) =
+        isolation::line_of_action(&f, &m).and_then(|l| isolation::contact_on_axis(&l, &e))
+    else {
+        return Ok(None);
+    };
+    let d = PyDict::new(py);
+    d.set_item("nu", c.nu)?;
+    d.set_item(
+        "point",
+        PyArray1::from_slice(py, (e.normalize() * c.nu).as_slice()),
+    )?;
+    d.set_item("lambda", c.lambda)?;
+    d.set_item("error", c.error)?;
+    Ok(Some(d))
+}
+
 /// The isolation pipeline (58), (61), (63)-(64), Fig. 5 on the link surfaces from the URDF
 /// collision primitives (cylinders as capsules unless capsules=False) -> dict.
 #[pyfunction]

@@ -46,6 +46,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(detection::max_abs, m)?)?;
     m.add_function(wrap_pyfunction!(detection::contact_link, m)?)?;
     m.add_function(wrap_pyfunction!(detection::line_of_action, m)?)?;
+    m.add_function(wrap_pyfunction!(detection::contact_on_axis, m)?)?;
     m.add_function(wrap_pyfunction!(detection::isolate, m)?)?;
     m.add_function(wrap_pyfunction!(detection::external_wrench, m)?)?;
     m.add_function(wrap_pyfunction!(detection::virtual_wrist_sensor, m)?)?;

@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use collisense_core::identification::{DampingConfig, virtual_wrist_sensor};
-use collisense_core::isolation::{Surface, line_of_action, wrench_at_link};
+use collisense_core::isolation::{Surface, contact_on_axis, line_of_action, wrench_at_link};
 use collisense_core::monitor::{FrictionFit, FrictionParameters};
 use collisense_core::spatial::Vec3;
 use collisense_core::{JointVector, Workspace, dynamics};
@@ -1321,15 +1321,10 @@ pub fn fig19(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         let w = wrench_at_link(m, &mut ws, &q, frame6, &mu, None, &DampingConfig::default())
             .map_err(|e| bad(&e.to_string()))?;
         let line = line_of_action(&w.force, &w.moment).ok_or_else(|| bad("no force"))?;
-        // (75)-(76): r_6,d + lambda f = nu e_x6, least squares for (lambda, nu).
+        // (75)-(77): the point nu e_x6 on the link's x_6 axis closest to the line of action.
         let ex6 = ws.body_poses()[frame6].rot * Vec3::x();
-        let a = nalgebra::Matrix3x2::from_columns(&[line.direction, -ex6]);
-        let inv = (a.transpose() * a)
-            .try_inverse()
-            .ok_or_else(|| bad("line parallel to x_6"))?;
-        let sol = inv * a.transpose() * (-line.point);
-        let (lambda, nu) = (sol[0], sol[1]);
-        let e77 = (line.point + line.direction * lambda - ex6 * nu).norm();
+        let c = contact_on_axis(&line, &ex6).ok_or_else(|| bad("line parallel to x_6"))?;
+        let (nu, e77) = (c.nu, c.error);
         let error = (nu - x6c).abs();
         worst77 = worst77.max(e77);
         worst_true = worst_true.max(error);

@@ -1,13 +1,16 @@
 //! Collision isolation (Sec. IV-B): the contact link by (58) generalised to trees, the
 //! wrench at the contact link's frame (61), the line of action of a pure contact force
 //! (62)-(64), and its intersection with the link surface: the push (A) and pull (B)
-//! candidates of Fig. 5.
+//! candidates of Fig. 5; or, where the contact lies on a known axis of the link, the point on
+//! it (75)-(77).
 
 mod contact_link;
+mod contact_on_axis;
 mod line_of_action;
 mod surface;
 
 pub use contact_link::{ContactLink, contact_link};
+pub use contact_on_axis::{AxisContact, contact_on_axis};
 pub use line_of_action::{LineOfAction, line_of_action};
 pub use surface::{ConvexPolytope, LinkSurface, MAX_PLANES, Surface};
 
