@@ -29,13 +29,12 @@ const MIN_SIN2: f64 = 1e-12;
 /// an input is not finite.
 pub fn contact_on_axis(line: &LineOfAction, axis: &Vec3) -> Option<AxisContact> {
     let n2 = axis.norm_squared();
-    if !(n2 > 0.0 && n2.is_finite())
-        || !line
-            .point
-            .iter()
-            .chain(line.direction.iter())
-            .all(|x| x.is_finite())
-    {
+    let finite = line
+        .point
+        .iter()
+        .chain(line.direction.iter())
+        .all(|x| x.is_finite());
+    if !(finite && n2 > 0.0 && n2.is_finite()) {
         return None;
     }
     let e = if (n2 - 1.0).abs() > 1e-12 {
