@@ -331,6 +331,8 @@ class LinkStateEstimator:
         """Forgets the state."""
     def step(self, theta: ArrayLike, theta_dot: ArrayLike, tau_j: ArrayLike, t: float | None = None) -> tuple[_Vec, _Vec]:
         """(q, qd) estimates (n,), (n,) from theta, theta_dot, tau_j."""
+    def joint_torque(self, theta: ArrayLike, q: ArrayLike) -> _Vec:
+        """Joint torque of a series elastic joint from its two encoders (Sec. VI): tau_J = K_J (theta - q) (n,)."""
 
 @final
 class FrictionCorrection:

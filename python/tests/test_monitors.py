@@ -1070,3 +1070,17 @@ def test_out_of_range_errors_say_which_limit():
         mo = cs.MomentumObserver(m, 50.0, 1e-3)
         with pytest.raises(ValueError, match=pattern):
             mo.step(args["q"], args["qd"], args["tau"], t=0.0)
+
+
+def test_link_state_estimator_joint_torque_of_a_series_elastic_joint():
+    """tau_J = K_J (theta - q) from two encoders (Sec. VI), the inverse of the link position
+    estimate (25)."""
+    lwr = cs.Model.from_urdf(str(LWR4))
+    k = np.linspace(500.0, 2000.0, 7)
+    est = cs.LinkStateEstimator(lwr, k, DT)
+    theta = np.linspace(-0.3, 0.3, 7)
+    tau = np.linspace(10.0, -5.0, 7)
+    q, _ = est.step(theta, np.zeros(7), tau, t=0.0)
+    np.testing.assert_allclose(est.joint_torque(theta, q), tau, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="q"):
+        est.joint_torque(theta, q[:-1])

@@ -948,6 +948,20 @@ impl PyLinkStateEstimator {
         self.clock.last = Some(t);
         Ok((to_py_vector(py, &q, n), to_py_vector(py, &qd, n)))
     }
+
+    /// Joint torque of a series elastic joint from its two encoders: tau_J = K_J (theta - q).
+    fn joint_torque<'py>(
+        &self,
+        py: Python<'py>,
+        theta: &Bound<'py, PyAny>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let n = self.n;
+        let tau = self
+            .inner
+            .joint_torque(&joint_vector(theta, "theta", n)?, &joint_vector(q, "q", n)?);
+        Ok(to_py_vector(py, &tau, n))
+    }
 }
 
 /// The torque tube's first storage, in points (1 MB); it doubles as a first run fills it.

@@ -17,6 +17,22 @@ pub fn estimate_link_position<const N: usize>(
     q
 }
 
+/// Joint torque of an intrinsically elastic joint from its two encoders (Sec. VI, Table II):
+/// `tau_J^ = K_J (theta - q)`, series elastic actuation. Feeds the flexible-joint monitors in
+/// place of a torque sensor's `tau_J`.
+pub fn estimate_joint_torque<const N: usize>(
+    n: usize,
+    theta: &JointVector<N>,
+    q: &JointVector<N>,
+    stiffness: &JointVector<N>,
+) -> JointVector<N> {
+    let mut tau = JointVector::<N>::zeros();
+    for i in 0..n {
+        tau[i] = stiffness[i] * (theta[i] - q[i]);
+    }
+    tau
+}
+
 /// Link state estimate of elastic-joint robots (25) and Table II: `q^ = theta - K_J^-1 tau_J`,
 /// `qd^ = theta_dot - K_J^-1 tau_J_dot`, with `tau_J_dot` by differences of consecutive
 /// samples, low-pass filtered at `cutoff_hz` (0: unfiltered).
@@ -60,6 +76,12 @@ impl<const N: usize> LinkStateEstimator<N> {
     pub fn reset(&mut self) {
         self.initialized = false;
         self.tau_rate = JointVector::zeros();
+    }
+
+    /// [`estimate_joint_torque`] with this estimator's stiffness: `tau_J^ = K_J (theta - q)`
+    /// for a joint whose link position is measured too.
+    pub fn joint_torque(&self, theta: &JointVector<N>, q: &JointVector<N>) -> JointVector<N> {
+        estimate_joint_torque(self.n, theta, q, &self.stiffness)
     }
 
     /// `(q^, qd^)` from `theta`, `theta_dot`, `tau_J` at time `t`.

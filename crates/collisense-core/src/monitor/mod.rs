@@ -29,7 +29,7 @@ pub use energy_observer::{EnergyForm, EnergyObserver};
 pub use friction_correction::FrictionCorrection;
 pub use friction_fit::{FrictionFit, FrictionParameters};
 pub use inverse_dynamics::InverseDynamics;
-pub use link_state::{LinkStateEstimator, estimate_link_position};
+pub use link_state::{LinkStateEstimator, estimate_joint_torque, estimate_link_position};
 pub use momentum_observer::MomentumObserver;
 pub use motor_friction_observer::MotorFrictionObserver;
 pub use residual::{FirstOrderResidual, Integration};

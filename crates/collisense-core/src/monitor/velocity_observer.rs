@@ -25,6 +25,7 @@ pub struct VelocityObserver<const N: usize> {
     r: JointVector<N>,
     qd_prev: JointVector<N>,
     u_prev: JointVector<N>,
+    qdd_hat: JointVector<N>,
     t_prev: f64,
     initialized: bool,
 }
@@ -45,6 +46,7 @@ impl<const N: usize> VelocityObserver<N> {
             r: z,
             qd_prev: z,
             u_prev: z,
+            qdd_hat: z,
             t_prev: 0.0,
             initialized: false,
         })
@@ -55,6 +57,15 @@ impl<const N: usize> VelocityObserver<N> {
         self.initialized = false;
         self.rho = JointVector::zeros();
         self.r = JointVector::zeros();
+        self.qdd_hat = JointVector::zeros();
+    }
+
+    /// The observer's acceleration estimate at the last sample, `qdd^ = M^-1 (tau - n + r)`
+    /// (37): with `r` converged to `tau_ext`, the link acceleration without differentiating
+    /// `qd` twice (the survey's remark at the end of Sec. III-D). Zero until the second
+    /// sample.
+    pub fn acceleration(&self) -> &JointVector<N> {
+        &self.qdd_hat
     }
 
     /// Consumes one sample and returns the residual `r`.
@@ -136,6 +147,10 @@ impl<const N: usize> VelocityObserver<N> {
                 self.rho[i] = x;
                 self.r[i] = ComplexField::sqrt(self.gain[i]) * x;
             }
+            for i in 0..n {
+                self.qdd_hat[i] = u[i] + self.r[i];
+            }
+            cholesky_solve(&l, n, &mut self.qdd_hat);
         } else {
             self.initialized = true;
             self.rho = JointVector::zeros();
