@@ -105,6 +105,24 @@ fn scenario_with(dir: &Path, duration: f64) -> PathBuf {
     p
 }
 
+/// The collision scenario of `scenario_with` simulated for `duration` seconds into
+/// `dir/run.mcap`, and `dir/monitors.toml` with MONITORS.
+fn simulated(dir: &Path, duration: f64) -> (PathBuf, PathBuf) {
+    let sc = scenario_with(dir, duration);
+    let rec = dir.join("run.mcap");
+    let o = bin()
+        .args(["--quiet", "simulate", "--scenario"])
+        .arg(&sc)
+        .arg("--out")
+        .arg(&rec)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let monitors = dir.join("monitors.toml");
+    std::fs::write(&monitors, MONITORS).expect("write");
+    (rec, monitors)
+}
+
 #[test]
 fn simulate_record_replay_round_trip_is_bit_identical() {
     let dir = tempfile::tempdir().expect("tmp");
@@ -518,18 +536,7 @@ fn calibrate_fits_the_link_friction_and_replay_applies_it() {
 fn replay_and_calibrate_keep_their_inputs_and_every_sample() {
     let dir = tempfile::tempdir().expect("tmp");
     let d = dir.path();
-    let sc = scenario_with(d, 0.5);
-    let rec = d.join("run.mcap");
-    let o = bin()
-        .args(["--quiet", "simulate", "--scenario"])
-        .arg(&sc)
-        .arg("--out")
-        .arg(&rec)
-        .output()
-        .expect("run");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let monitors = d.join("monitors.toml");
-    std::fs::write(&monitors, MONITORS).expect("write");
+    let (rec, monitors) = simulated(d, 0.5);
     let run = |args: &[&std::ffi::OsStr]| bin().args(args).output().expect("run");
     let os = |p: &Path| p.as_os_str().to_owned();
     let before = collisense_log::read(&rec).expect("recording");
@@ -665,18 +672,7 @@ fn replay_and_calibrate_keep_their_inputs_and_every_sample() {
 fn replay_and_calibrate_take_the_robots_joints_in_any_recorded_order() {
     let dir = tempfile::tempdir().expect("tmp");
     let d = dir.path();
-    let sc = scenario_with(d, 2.0);
-    let rec = d.join("run.mcap");
-    let o = bin()
-        .args(["--quiet", "simulate", "--scenario"])
-        .arg(&sc)
-        .arg("--out")
-        .arg(&rec)
-        .output()
-        .expect("run");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let monitors = d.join("monitors.toml");
-    std::fs::write(&monitors, MONITORS).expect("write");
+    let (rec, monitors) = simulated(d, 2.0);
     let before = collisense_log::read(&rec).expect("recording");
     // The joints reversed, a gripper joint in the middle; or the last joint dropped.
     let rewrite = |path: &Path, names: Vec<String>, order: &[Option<usize>]| {
@@ -790,18 +786,7 @@ fn replay_and_calibrate_take_the_robots_joints_in_any_recorded_order() {
 fn replay_and_calibrate_say_what_they_could_not_do() {
     let dir = tempfile::tempdir().expect("tmp");
     let d = dir.path();
-    let sc = scenario_with(d, 1.0);
-    let rec = d.join("run.mcap");
-    let o = bin()
-        .args(["--quiet", "simulate", "--scenario"])
-        .arg(&sc)
-        .arg("--out")
-        .arg(&rec)
-        .output()
-        .expect("run");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let monitors = d.join("monitors.toml");
-    std::fs::write(&monitors, MONITORS).expect("write");
+    let (rec, monitors) = simulated(d, 1.0);
     let run = |args: &[&std::ffi::OsStr]| bin().args(args).output().expect("run");
     let os = |p: &Path| p.as_os_str().to_owned();
     // 1. Cut at 60 %: no summary, yet most samples are there.
