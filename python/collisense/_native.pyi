@@ -211,6 +211,9 @@ class DirectEstimation:
 
     def __init__(self, model: Model, dt: float, torque: _Torque = "motor", cutoff_hz: float | None = None) -> None:
         """cutoff_hz=None: qdd is measured (required); otherwise qd is differentiated and filtered."""
+    @property
+    def measured_qdd(self) -> bool:
+        """True when qdd is measured (an input of step and run), False when qd is differentiated."""
     def reset(self) -> None:
         """Forgets the state."""
     def step(

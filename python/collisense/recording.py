@@ -75,15 +75,12 @@ def replay(
         return monitor.run(js["theta_dot"], js["tau_m"], js["tau_j"], t=t)
     if kind in ("AbsoluteTorque", "TorqueChange"):
         return monitor.run(js[torque], t=t)
+    if kind == "DirectEstimation" and monitor.measured_qdd:
+        raise TypeError(
+            "monitor: a DirectEstimation on a measured qdd cannot be replayed (recordings carry no qdd); give it cutoff_hz"
+        )
     if kind in _TORQUE_ARGS:
-        try:
-            return monitor.run(js["q"], js["qd"], js[torque], t=t)
-        except ValueError as e:
-            if kind == "DirectEstimation" and str(e).startswith("qdd"):
-                raise TypeError(
-                    "monitor: a DirectEstimation on a measured qdd cannot be replayed (recordings carry no qdd); give it cutoff_hz"
-                ) from e
-            raise
+        return monitor.run(js["q"], js["qd"], js[torque], t=t)
     raise TypeError(f"monitor: {kind} cannot be replayed from joint states alone")
 
 

@@ -580,7 +580,9 @@ fn serve_records_what_the_monitor_took() {
         m.theta = [99.0; 16];
         m.theta_dot = [99.0; 16];
         m.tau_m = [99.0; 16];
-        if k == 100 {
+        // the very first sample refused: the recording's time is from the first one taken,
+        // as the stream's is
+        if k == 0 || k == 100 {
             m.q[1] = f64::NAN;
         }
         if k == 200 {
@@ -598,9 +600,9 @@ fn serve_records_what_the_monitor_took() {
         Duration::from_secs(10),
     );
     let (summary, _) = serve.stop();
-    assert_eq!(summary["refused"], 2, "{summary}");
+    assert_eq!(summary["refused"], 3, "{summary}");
     let rec = collisense_log::read(&mcap).unwrap();
-    assert_eq!(rec.joint_states.len(), 298);
+    assert_eq!(rec.joint_states.len(), 297);
     for s in &rec.joint_states {
         assert_eq!(s.theta, s.q);
         assert_eq!(s.theta_dot, s.qd);
@@ -619,7 +621,7 @@ fn serve_records_what_the_monitor_took() {
         "times from the first sample"
     );
     assert!(
-        refused[0].starts_with("seq 100: non_finite"),
+        refused[0].starts_with("seq 0: non_finite"),
         "{}",
         refused[0]
     );
@@ -635,7 +637,7 @@ fn serve_records_what_the_monitor_took() {
     let mut ws = collisense_core::Workspace::new();
     let surfaces = robot.link_surfaces(true);
     let live = &rec.monitors["momentum_observer"];
-    assert_eq!(live.len(), 298);
+    assert_eq!(live.len(), 297);
     let n = robot.model.dof();
     for (s, l) in rec.joint_states.iter().zip(live) {
         let v = |x: &Vec<f64>| {

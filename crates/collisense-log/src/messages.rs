@@ -101,7 +101,11 @@ impl Stamp {
     /// From seconds (clamped at 0).
     pub fn from_secs(t: f64) -> Self {
         let t = if t.is_finite() && t > 0.0 { t } else { 0.0 };
-        let ns = (t * 1e9).round() as u64;
+        Stamp::from_nanos((t * 1e9).round() as u64)
+    }
+
+    /// From nanoseconds, exactly (the inverse of [`Stamp::nanos`]).
+    pub fn from_nanos(ns: u64) -> Self {
         Stamp {
             sec: (ns / 1_000_000_000) as u32,
             nsec: (ns % 1_000_000_000) as u32,

@@ -351,7 +351,6 @@ pub struct MonitorOutput<const N: usize> {
 }
 
 /// A running monitor: method, detector, isolation and identification settings.
-#[derive(Clone)]
 pub struct Monitor<const N: usize> {
     /// Label.
     pub name: String,
@@ -597,6 +596,25 @@ impl<const N: usize> Monitor<N> {
             Core::Change(o) => o.reset(),
             Core::MotorFriction(o) => o.reset(),
         }
+    }
+
+    /// [`Monitor::reset_observer`], then [`Monitor::step`] on `s`, as one: a refused `s` leaves
+    /// the method as it was before, so a refused sample starts nothing. The method's state is
+    /// copied for this (fixed-size, no allocation).
+    pub fn restart_step(
+        &mut self,
+        robot: &Robot<N>,
+        ws: &mut Workspace<N>,
+        s: &JointState<N>,
+        surfaces: &[LinkSurface],
+    ) -> Result<MonitorOutput<N>, SampleError> {
+        let before = (self.core.clone(), self.friction.clone());
+        self.reset_observer();
+        let out = self.step(robot, ws, s, surfaces);
+        if out.is_err() {
+            (self.core, self.friction) = before;
+        }
+        out
     }
 
     /// Clears only the detection latch.

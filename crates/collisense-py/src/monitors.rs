@@ -728,6 +728,15 @@ impl PyDirectEstimation {
             core: core(model, inner, fields, dt)?,
         })
     }
+
+    /// True when qdd is measured (an input of step and run), False when qd is differentiated.
+    #[getter]
+    fn measured_qdd(&self) -> bool {
+        self.core
+            .fields
+            .iter()
+            .any(|&(f, _, optional)| f == Field::Qdd && !optional)
+    }
 }
 
 monitor_class!(

@@ -61,17 +61,12 @@ pub struct Processor {
     monitor: Monitor<MAX_DOF>,
     surfaces: Vec<LinkSurface>,
     last_seq: Option<u64>,
-    /// The stamp of the last sample the monitor took.
-    last_stamp_ns: u64,
     /// The stamp of the last sample received in order (taken or not), for telling a publisher
     /// that counts again from a reordered sample.
     last_in_order_ns: u64,
     /// A sample whose time jumped beyond max_gap, held back until a second one confirms it.
     pending_jump_ns: Option<u64>,
     epoch_ns: u64,
-    /// The latched collision's first crossing on the monotonic clock (0: none), kept apart
-    /// from the stream's epoch, which a restart moves.
-    collision_stamp_ns: u64,
     max_gap_ns: u64,
     last_answer: MonitorMsg,
     /// Counters since the start.
@@ -79,8 +74,8 @@ pub struct Processor {
 }
 
 impl Processor {
-    /// A processor for `robot` running the monitor `config`; a silence longer than
-    /// `max_gap_ms` re-initialises the observer.
+    /// A processor for `robot` running the monitor `config`; a jump of time longer than
+    /// `max_gap_ms` (confirmed by a second sample) re-initialises the observer.
     pub fn new(
         robot: Robot<MAX_DOF>,
         config: &MonitorConfig,
@@ -101,11 +96,9 @@ impl Processor {
             monitor,
             surfaces,
             last_seq: None,
-            last_stamp_ns: 0,
             last_in_order_ns: 0,
             pending_jump_ns: None,
             epoch_ns: 0,
-            collision_stamp_ns: 0,
             max_gap_ns: (max_gap_ms * 1e6) as u64,
             last_answer,
             counters: Counters::default(),
@@ -128,7 +121,6 @@ impl Processor {
         self.last_answer.collision = 0;
         self.last_answer.collision_joints = 0;
         self.last_answer.collision_stamp_ns = 0;
-        self.collision_stamp_ns = 0;
     }
 
     /// Forgets the stream: the next sample starts a new one (a publisher that went away).
@@ -153,7 +145,8 @@ impl Processor {
         let restart = match self.last_seq {
             None => true,
             Some(last) => {
-                let jumped = m.stamp_ns.abs_diff(self.last_stamp_ns) > self.max_gap_ns;
+                // The last answer is that of the last sample the monitor took.
+                let jumped = m.stamp_ns.abs_diff(self.last_answer.stamp_ns) > self.max_gap_ns;
                 let recounted = m.seq < last && m.stamp_ns > self.last_in_order_ns;
                 let far_back = m.seq < last && last - m.seq > REORDER_WINDOW;
                 if new_publisher || far_back || recounted {
@@ -181,20 +174,12 @@ impl Processor {
                 }
             }
         };
-        // A restart that the sample's refusal undoes: the stream as it was.
-        let before = (restart && self.last_seq.is_some()).then(|| {
-            (
-                self.monitor.clone(),
-                self.last_seq,
-                self.last_in_order_ns,
-                self.epoch_ns,
-            )
-        });
+        // The stream as it was, for a restart that the sample's refusal undoes.
+        let before = (self.last_seq, self.last_in_order_ns, self.epoch_ns);
         if restart {
             if self.last_seq.is_some() {
                 st |= status::RESTARTED;
             }
-            self.monitor.reset_observer();
             self.epoch_ns = m.stamp_ns;
         } else if gap > 0 {
             st |= status::GAP;
@@ -219,10 +204,14 @@ impl Processor {
         if st & status::REFUSED == 0 {
             let s = self.joint_state(m, n);
             state = Some(s);
-            match self
-                .monitor
-                .step(&self.robot, &mut self.ws, &s, &self.surfaces)
-            {
+            let (robot, ws, surfaces) = (&self.robot, &mut self.ws, &self.surfaces);
+            let out = if restart {
+                // The observer starts again on `s`, unless the monitor refuses it.
+                self.monitor.restart_step(robot, ws, &s, surfaces)
+            } else {
+                self.monitor.step(robot, ws, &s, surfaces)
+            };
+            match out {
                 Ok(out) => self.fill(&mut answer, &out, n),
                 Err(e) => {
                     st |= match e {
@@ -235,17 +224,13 @@ impl Processor {
             }
         }
         if restart && st & status::REFUSED != 0 {
-            match before {
+            if before.0.is_some() {
                 // A refused sample starts nothing: the stream goes on as it was.
-                Some((monitor, seq, in_order, epoch)) => {
-                    self.monitor = monitor;
-                    self.last_seq = seq;
-                    self.last_in_order_ns = in_order;
-                    self.epoch_ns = epoch;
-                    st &= !status::RESTARTED;
-                }
+                (self.last_seq, self.last_in_order_ns, self.epoch_ns) = before;
+                st &= !status::RESTARTED;
+            } else {
                 // Nothing valid yet in this stream: the next sample starts it.
-                None => self.last_seq = None,
+                self.last_seq = None;
             }
         }
         if st & status::REFUSED != 0 {
@@ -256,16 +241,9 @@ impl Processor {
             if st & status::RESTARTED != 0 {
                 self.counters.restarts += 1;
             }
-            self.last_stamp_ns = m.stamp_ns;
             self.pending_jump_ns = None;
         }
-        answer.seq = m.seq;
-        answer.stamp_ns = m.stamp_ns;
-        answer.gap = gap;
-        answer.status = st;
-        answer.received = self.counters.received;
-        answer.refused = self.counters.refused;
-        answer.missed = self.counters.missed;
+        self.stamp(&mut answer, m, gap, st);
         if answer.new_collision != 0 {
             self.counters.detections += 1;
         }
@@ -286,18 +264,23 @@ impl Processor {
         self.counters.refused += 1;
         let mut answer = self.last_answer;
         refuse(&mut answer);
-        answer.seq = m.seq;
-        answer.stamp_ns = m.stamp_ns;
-        answer.gap = 0;
-        answer.status = status::REPLACED;
-        answer.received = self.counters.received;
-        answer.refused = self.counters.refused;
-        answer.missed = self.counters.missed;
+        self.stamp(&mut answer, m, 0, status::REPLACED);
         Answer {
             msg: answer,
             error: None,
             state: None,
         }
+    }
+
+    /// The answer's sample, status and counters.
+    fn stamp(&self, answer: &mut MonitorMsg, m: &JointStateMsg, gap: u64, st: u32) {
+        answer.seq = m.seq;
+        answer.stamp_ns = m.stamp_ns;
+        answer.gap = gap;
+        answer.status = st;
+        answer.received = self.counters.received;
+        answer.refused = self.counters.refused;
+        answer.missed = self.counters.missed;
     }
 
     fn joint_state(&self, m: &JointStateMsg, n: usize) -> JointState<MAX_DOF> {
@@ -340,7 +323,7 @@ impl Processor {
     }
 
     fn fill(
-        &mut self,
+        &self,
         a: &mut MonitorMsg,
         out: &collisense_model::monitors::MonitorOutput<MAX_DOF>,
         n: usize,
@@ -363,12 +346,13 @@ impl Processor {
                 a.contact = d.contact as u8;
                 a.collision_joints = mask(&d.collision_joints);
                 a.contact_joints = mask(&d.contact_joints);
-                self.collision_stamp_ns = match d.collision_time {
-                    Some(_) if self.collision_stamp_ns != 0 => self.collision_stamp_ns,
+                // `a` starts as the last answer: a latched collision keeps its stamp on the
+                // monotonic clock however often a restart has moved the stream's epoch.
+                a.collision_stamp_ns = match d.collision_time {
+                    Some(_) if a.collision_stamp_ns != 0 => a.collision_stamp_ns,
                     Some(t) => self.epoch_ns.wrapping_add((t * 1e9).round() as i64 as u64),
                     None => 0,
                 };
-                a.collision_stamp_ns = self.collision_stamp_ns;
             }
             None => {
                 a.collision = 0;

@@ -89,55 +89,9 @@ pub const INPUT_BATCH: usize = 512;
 
 enum Rec {
     /// A sample the monitor took: the joint state it stepped on, and the answer.
-    Sample(Box<(JointState<MAX_DOF>, u32, MonitorMsg)>),
+    Sample(Box<(JointState<MAX_DOF>, MonitorMsg)>),
     /// An event at a monotonic stamp [ns] (its `timestamp` is set by the recorder).
     Event(u64, EventMsg),
-}
-
-/// Refused samples go to the recording as events, at most one a second of each kind of
-/// refusal (a replaced publisher that never stops must not flood the recording), each saying
-/// how many of its kind were left out since the last.
-#[derive(Default)]
-struct RefusedNotes {
-    last: BTreeMap<u32, (Instant, u64)>,
-}
-
-impl RefusedNotes {
-    /// The event for a refused sample of `status`, if one is due.
-    fn note(
-        &mut self,
-        seq: u64,
-        status: u32,
-        error: Option<&collisense_core::SampleError>,
-        monitor: &str,
-    ) -> Option<EventMsg> {
-        let now = Instant::now();
-        let e = self
-            .last
-            .entry(status)
-            .or_insert((now - Duration::from_secs(10), 0));
-        if now.duration_since(e.0) < Duration::from_secs(1) {
-            e.1 += 1;
-            return None;
-        }
-        let more = std::mem::take(&mut e.1);
-        e.0 = now;
-        Some(EventMsg {
-            timestamp: Stamp::default(),
-            kind: "refused".into(),
-            monitor: Some(monitor.to_owned()),
-            text: format!(
-                "seq {seq}: {}{}{}",
-                crate::messages::status::names(status).join(","),
-                error.map(|e| format!(": {e}")).unwrap_or_default(),
-                if more > 0 {
-                    format!(" ({more} more refused so since the last note)")
-                } else {
-                    String::new()
-                }
-            ),
-        })
-    }
 }
 
 struct RecorderThread {
@@ -162,58 +116,52 @@ fn start_recorder(
         .name("collisense-record".into())
         .spawn(move || -> Result<u64, String> {
             let mut n = 0u64;
-            // Times are from the first item recorded (its monotonic stamp is in a note), so
-            // that they keep full precision and replay computes what the stream computed.
+            // Times are from the first sample recorded (its monotonic stamp is in a note), as
+            // the stream's are from its first sample, so that they keep full precision and
+            // replay computes what the stream computed. Events before it are at 0.
             let mut origin: Option<u64> = None;
             // A recording's time only advances (readers refuse one that goes back): samples
             // older than the last recorded one (from a publisher whose clock is behind) are
             // counted and noted, not written.
             let mut last = 0u64;
             let mut skipped = 0u64;
-            // (time since the origin, None before it; the origin)
-            let mut since =
-                |stamp_ns: u64, rec: &mut Recorder<_>| -> Result<(Option<u64>, u64), String> {
-                    let o = match origin {
-                        Some(o) => o,
-                        None => {
-                            origin = Some(stamp_ns);
-                            rec.event(&EventMsg {
-                                timestamp: Stamp::default(),
-                                kind: "note".into(),
-                                monitor: None,
-                                text: format!("time 0 is CLOCK_MONOTONIC {stamp_ns} ns"),
-                            })
-                            .map_err(|e| e.to_string())?;
-                            stamp_ns
-                        }
-                    };
-                    Ok((stamp_ns.checked_sub(o), o))
-                };
             for item in rx {
                 match item {
                     Rec::Sample(b) => {
-                        let (js, dof, mo) = *b;
-                        let (rel, o) = since(mo.stamp_ns, &mut rec)?;
-                        let Some(rel) = rel.filter(|&r| r >= last) else {
+                        let (js, mo) = *b;
+                        let o = match origin {
+                            Some(o) => o,
+                            None => {
+                                rec.event(&EventMsg {
+                                    timestamp: Stamp::default(),
+                                    kind: "note".into(),
+                                    monitor: None,
+                                    text: format!("time 0 is CLOCK_MONOTONIC {} ns", mo.stamp_ns),
+                                })
+                                .map_err(|e| e.to_string())?;
+                                *origin.insert(mo.stamp_ns)
+                            }
+                        };
+                        let Some(rel) = mo.stamp_ns.checked_sub(o).filter(|&r| r >= last) else {
                             skipped += 1;
                             continue;
                         };
                         last = rel;
-                        let (a, b) = to_log(&js, dof, &mo, rel, o);
+                        let (a, b) = to_log(&js, &mo, rel, o);
                         rec.joint_state(&a).map_err(|e| e.to_string())?;
                         rec.monitor(&monitor, &b).map_err(|e| e.to_string())?;
                         n += 1;
                     }
                     Rec::Event(stamp_ns, mut e) => {
-                        let rel = since(stamp_ns, &mut rec)?.0.unwrap_or(0);
-                        e.timestamp = stamp(rel);
+                        let rel = origin.and_then(|o| stamp_ns.checked_sub(o)).unwrap_or(0);
+                        e.timestamp = Stamp::from_nanos(rel);
                         rec.event(&e).map_err(|e| e.to_string())?
                     }
                 }
             }
             if skipped > 0 {
                 rec.event(&EventMsg {
-                    timestamp: stamp(last),
+                    timestamp: Stamp::from_nanos(last),
                     kind: "note".into(),
                     monitor: None,
                     text: if skipped == 1 {
@@ -233,31 +181,23 @@ fn start_recorder(
     Ok(RecorderThread { tx, handle })
 }
 
-/// A stamp of `ns` nanoseconds, exactly.
-fn stamp(ns: u64) -> Stamp {
-    Stamp {
-        sec: (ns / 1_000_000_000) as u32,
-        nsec: (ns % 1_000_000_000) as u32,
-    }
-}
-
 /// The recorded joint state is the one the monitor stepped on (arrays the sender left out
 /// filled in as the monitor filled them), at `rel_ns` after the recording's `origin_ns`, so
 /// that a replay of the recording computes what the service answered (to the bit, up to the
 /// first restart, which the recording notes as an event).
 fn to_log(
     js: &JointState<MAX_DOF>,
-    dof: u32,
     mo: &MonitorMsg,
     rel_ns: u64,
     origin_ns: u64,
 ) -> (collisense_log::JointStateMsg, collisense_log::MonitorMsg) {
-    let n = (dof as usize).min(MAX_DOF);
+    // A sample the monitor took has the model's joint count, which the answer carries.
+    let n = (mo.dof as usize).min(MAX_DOF);
     // As the processor computes its times: an integer difference of stamps, then seconds.
     let t = rel_ns as i64 as f64 * 1e-9;
     let v = |x: &collisense_core::JointVector<MAX_DOF>| x.as_slice()[..n].to_vec();
     let a = collisense_log::JointStateMsg {
-        timestamp: stamp(rel_ns),
+        timestamp: Stamp::from_nanos(rel_ns),
         t: Some(t),
         q: v(&js.q),
         qd: v(&js.qd),
@@ -266,11 +206,11 @@ fn to_log(
         tau_m: v(&js.tau_m),
         tau_j: v(&js.tau_j),
     };
-    let m = (mo.dof as usize).min(crate::messages::MAX_DOF);
+    let m = n;
     let k = if mo.scalar != 0 { 1 } else { m };
     let link = mo.contact_link_name();
     let b = collisense_log::MonitorMsg {
-        timestamp: stamp(rel_ns),
+        timestamp: Stamp::from_nanos(rel_ns),
         residual: mo.residual[..k].to_vec(),
         contact: mo.contact != 0,
         collision: mo.collision != 0,
@@ -293,14 +233,16 @@ fn to_log(
     (a, b)
 }
 
-/// Rate-limited log of the status bits: the first of each kind at once, then at most one
-/// line per kind and second with the count since.
+/// Rate-limited report of the status bits: the first of each kind at once, then at most one
+/// line per kind and second with the count since. The lines go to the log, and those of
+/// refusals to the recording too.
 struct StatusLog {
     last: BTreeMap<u32, (Instant, u64)>,
 }
 
 impl StatusLog {
-    fn note(&mut self, bits: u32, seq: u64, detail: &str, log: &mut dyn FnMut(&str)) {
+    /// Calls `report(bit, line)` for each bit of `bits` that is due.
+    fn note(&mut self, bits: u32, seq: u64, detail: &str, mut report: impl FnMut(u32, &str)) {
         let now = Instant::now();
         let mut b = bits;
         while b != 0 {
@@ -317,7 +259,7 @@ impl StatusLog {
                 } else {
                     String::new()
                 };
-                log(&format!(
+                let line = format!(
                     "seq {seq}: {}{}{more}",
                     status::names(bit).join(","),
                     if detail.is_empty() {
@@ -325,7 +267,8 @@ impl StatusLog {
                     } else {
                         format!(": {detail}")
                     }
-                ));
+                );
+                report(bit, &line);
                 *e = (now, 0);
             }
         }
@@ -367,7 +310,6 @@ pub fn run(
     let mut publishers = Publishers::new(cfg.max_gap_ms);
     // Set when the recorder has gone (its error comes at the end).
     let mut recorder_gone = false;
-    let mut refused_notes = RefusedNotes::default();
     let mut slog = StatusLog {
         last: BTreeMap::new(),
     };
@@ -383,12 +325,8 @@ pub fn run(
         cfg.wait
     ));
     while !stop.load(Ordering::Relaxed) {
-        let mut more = false;
-        for taken in 0..=INPUT_BATCH {
-            if taken == INPUT_BATCH {
-                more = true;
-                break;
-            }
+        let mut taken = 0;
+        for _ in 0..INPUT_BATCH {
             let sample = match ports.input.receive() {
                 Ok(Some(s)) => s,
                 Ok(None) => break,
@@ -397,6 +335,7 @@ pub fn run(
                     break;
                 }
             };
+            taken += 1;
             let m = *sample.payload();
             let publisher = sample.header().publisher_id();
             drop(sample);
@@ -429,7 +368,13 @@ pub fn run(
             if pending_drop {
                 out.status |= status::RECORDING_DROPPED;
             }
-            if let (Some(r), false) = (&recorder, recorder_gone) {
+            let live = recorder.as_ref().filter(|_| !recorder_gone);
+            if recorder.is_some() && recorder_gone {
+                // Nothing is recorded any more: every answer says so.
+                summary.recording_dropped += 1;
+                out.status |= status::RECORDING_DROPPED;
+            }
+            if let Some(r) = live {
                 if out.status & status::RESTARTED != 0 {
                     let _ = r.tx.try_send(Rec::Event(
                         m.stamp_ns,
@@ -444,21 +389,16 @@ pub fn run(
                         },
                     ));
                 }
-                // The samples the monitor took, as it took them; of the others, why not.
-                let item = match state {
-                    Some(s) => Some(Rec::Sample(Box::new((s, m.dof, out)))),
-                    None => refused_notes
-                        .note(m.seq, out.status, error.as_ref(), &monitor_name)
-                        .map(|e| Rec::Event(m.stamp_ns, e)),
-                };
-                let sent = match item {
-                    Some(item) => r.tx.try_send(item),
+                // The samples the monitor took, as it took them (refusals are reported
+                // with the status below).
+                let sent = match state {
+                    Some(s) => r.tx.try_send(Rec::Sample(Box::new((s, out)))),
                     None => Ok(()),
                 };
                 match sent {
                     Ok(()) => pending_drop = false,
                     Err(e) => {
-                        if matches!(e, TrySendError::Disconnected(_)) && !recorder_gone {
+                        if matches!(e, TrySendError::Disconnected(_)) {
                             recorder_gone = true;
                             log(
                                 "the recorder stopped; the service goes on without it (its error comes at the end)",
@@ -497,7 +437,7 @@ pub fn run(
                     }
                 );
                 log(&text);
-                if let Some(r) = &recorder {
+                if let Some(r) = live {
                     let _ = r.tx.try_send(Rec::Event(
                         out.stamp_ns,
                         EventMsg {
@@ -523,7 +463,20 @@ pub fn run(
                     }
                     _ => String::new(),
                 };
-                slog.note(out.status, out.seq, &detail, log);
+                slog.note(out.status, out.seq, &detail, |bit, line| {
+                    log(line);
+                    if let (Some(r), true) = (live, bit & status::REFUSED != 0) {
+                        let _ = r.tx.try_send(Rec::Event(
+                            m.stamp_ns,
+                            EventMsg {
+                                timestamp: Stamp::default(),
+                                kind: "refused".into(),
+                                monitor: Some(monitor_name.clone()),
+                                text: line.to_owned(),
+                            },
+                        ));
+                    }
+                });
             }
         }
         match ports.reset.try_wait(|_| {}) {
@@ -536,7 +489,7 @@ pub fn run(
         }
         match cfg.wait {
             // Samples are waiting: take them at once.
-            _ if more => {}
+            _ if taken == INPUT_BATCH => {}
             Wait::Event => {
                 // Wakes on a publisher's notification, a signal, or after `poll` (publishers
                 // that do not notify are served within `poll`).

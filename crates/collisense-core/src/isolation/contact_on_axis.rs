@@ -24,7 +24,7 @@ const MIN_SIN2: f64 = 1e-12;
 
 /// The contact point on the axis `nu e` through the origin the wrench was taken about (the
 /// link frame's origin for [`super::wrench_at_link`]): the least-squares `(lambda*, nu*)` of
-/// `r_d + lambda f^ = nu e` (75), solved in closed form (76), and the error (77). `axis` need
+/// `r_d + lambda f^ = nu e` (75) from its 2 x 2 normal equations (76), and the error (77). `axis` need
 /// not be of unit length. `None` when the line is parallel to the axis, the axis is zero, or
 /// an input is not finite.
 pub fn contact_on_axis(line: &LineOfAction, axis: &Vec3) -> Option<AxisContact> {
