@@ -132,6 +132,9 @@ class VelocityObserver:
     @property
     def dt(self) -> float:
         """Nominal sample time used when no time is given."""
+    @property
+    def acceleration(self) -> _Vec:
+        """The acceleration estimate qdd = M^-1 (tau - n + r) (37) at the last sample (n,); zero until the second sample."""
 
 @final
 class TotalMomentumObserver:

@@ -1084,3 +1084,26 @@ def test_link_state_estimator_joint_torque_of_a_series_elastic_joint():
     np.testing.assert_allclose(est.joint_torque(theta, q), tau, rtol=0, atol=1e-12)
     with pytest.raises(ValueError, match="q"):
         est.joint_torque(theta, q[:-1])
+
+
+def test_velocity_observer_acceleration_estimate():
+    """qdd = M^-1 (tau - n + r) (37) follows the true link acceleration once r has converged
+    to tau_ext, without differentiating qd (the end of Sec. III-D)."""
+    m = cs.Model.from_urdf(str(ASSETS / "panda.urdf"))
+    vo = cs.VelocityObserver(m, 50.0, DT)
+    tau_ext = np.linspace(2.0, -1.0, 7)
+    w = 0.8 + 0.2 * np.arange(7)
+    worst, peak = 0.0, 0.0
+    for k in range(3000):
+        t = k * DT
+        q = 0.3 + 0.4 * np.sin(w * t) + np.array([0, 0, 0, -2.0, 0, 1.8, 0])
+        qd = 0.4 * w * np.cos(w * t)
+        qdd = -0.4 * w**2 * np.sin(w * t)
+        tau = m.rnea(q, qd, qdd) - tau_ext
+        vo.step(q, qd, tau, t=t)
+        if k == 0:
+            assert np.all(vo.acceleration == 0.0)
+        if t >= 1.0:
+            worst = max(worst, np.abs(vo.acceleration - qdd).max())
+            peak = max(peak, np.abs(qdd).max())
+    assert worst < 0.01 * peak, (worst, peak)

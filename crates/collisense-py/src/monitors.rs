@@ -625,6 +625,13 @@ impl PyVelocityObserver {
             core: core(model, inner, fields, dt)?,
         })
     }
+
+    /// The acceleration estimate qdd = M^-1 (tau - n + r) (37) at the last sample (n,); zero
+    /// until the second sample.
+    #[getter]
+    fn acceleration<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        to_py_vector(py, self.core.inner.acceleration(), self.core.n())
+    }
 }
 
 monitor_class!(
