@@ -84,8 +84,11 @@ fn fig07_observer_errors_under_nonidealities() {
 /// three come first: tau_J delay, qd filter, tau_J filter. With the first 0.5 s in the
 /// window, where the sinusoids' velocity step from rest makes the joint torques change
 /// fastest, the three rise to ranks 2, 3 and 5 (0.76, 0.51, 0.40 N m); the tau_J filter
-/// still stays behind the 0.5 N m link friction (a column of the report). Run with
-/// `--ignored` to see the table.
+/// still stays behind the 0.5 N m link friction (a column of the report). The survey
+/// introduces Fig. 8 with "the parasitic effects on the measurements of tau_J and qd";
+/// among those alone (without the link friction and the model's mass error) the three rank
+/// 4, 3 and 1 (a row of the report). The test keeps the pool of every effect. Run
+/// with `--ignored` to see the table.
 #[test]
 #[ignore = "the survey's Fig. 8 ranking is not reproduced by this model (see the doc comment)"]
 fn fig08_each_effect_alone_on_mu2() {

@@ -430,8 +430,34 @@ pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         "-".into(),
         "-".into(),
     ]));
+    // The survey introduces Fig. 8 with "the parasitic effects on the measurements of tau_J
+    // and qd": the measurement effects ranked apart from the link friction and the model's
+    // mass error (items 6 and 7 of Sec. VII-B), noise-free as the survey's.
+    let measurement: Vec<&str> = ranked
+        .iter()
+        .map(|r| r.0)
+        .filter(|n| !["torque_noise", "link_friction", "payload_model_error"].contains(n))
+        .collect();
+    let measurement_rank = |key: &str| {
+        measurement
+            .iter()
+            .position(|n| *n == key)
+            .map_or(99.0, |p| (p + 1) as f64)
+    };
+    r.table.push(row(&[
+        "-".into(),
+        format!(
+            "the measurement effects alone (not link_friction, not payload_model_error), ranked: {}",
+            measurement.join(", ")
+        ),
+        "-".into(),
+        "-".into(),
+    ]));
+    for key in ["torque_filter", "velocity_differentiation", "torque_delay"] {
+        r.metric(&format!("measurement_rank_{key}"), measurement_rank(key));
+    }
     r.ours = format!(
-        "ranks among the noise-free effects: tau_J filter {}, qd filter {}, tau_J delay {} (first: {} {:.3} N m); with the start of the motion: {}, {}, {}",
+        "ranks among the noise-free effects: tau_J filter {}, qd filter {}, tau_J delay {} (first: {} {:.3} N m); with the start of the motion: {}, {}, {}; among the measurement effects alone: {}, {}, {}",
         rank_of("torque_filter"),
         rank_of("velocity_differentiation"),
         rank_of("torque_delay"),
@@ -440,6 +466,9 @@ pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         start_rank_of("torque_filter"),
         start_rank_of("velocity_differentiation"),
         start_rank_of("torque_delay"),
+        measurement_rank("torque_filter"),
+        measurement_rank("velocity_differentiation"),
+        measurement_rank("torque_delay"),
     );
     r.reproduced = ["torque_filter", "velocity_differentiation", "torque_delay"]
         .iter()
