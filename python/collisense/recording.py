@@ -109,14 +109,20 @@ def plot_recording(
         raise KeyError(f"monitor {name!r} is not in the recording (monitors: {', '.join(mons)})")
     m = mons[name]
     res = np.asarray(m["residual"])
+    # A scalar monitor's residual (an energy observer's, a power [W]) is one panel, without
+    # the per-joint ground truth.
+    scalar = res.ndim == 1
+    if scalar:
+        res = res[:, None]
+        joints = [0]
     n = res.shape[1]
     joints = list(range(n)) if joints is None else list(joints)
-    names = rec["joint_names"] or [f"joint {i + 1}" for i in range(n)]
+    names = ["residual [W]"] if scalar else (rec["joint_names"] or [f"joint {i + 1}" for i in range(n)])
     fig, axes = plt.subplots(len(joints) + 1, 1, figsize=(10, 1.8 * (len(joints) + 1)), sharex=True)
     axes = np.atleast_1d(axes)
     gt = rec["ground_truth"]
     for ax, j in zip(axes, joints):
-        if len(gt["t"]):
+        if len(gt["t"]) and not scalar:
             ax.plot(gt["t"], np.asarray(gt["tau_ext"])[:, j], "k", lw=1.2, label="tau_ext (truth)")
         ax.plot(m["t"], res[:, j], lw=0.8, label=f"mu ({name})")
         if thresholds is not None:

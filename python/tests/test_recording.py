@@ -284,7 +284,9 @@ def test_write_read_round_trip_is_exact(tmp_path, ros2, joint_states):
     np.testing.assert_array_equal(js["tau_m"], tau)  # the one torque given stands for both
     np.testing.assert_array_equal(js["theta"], q)  # rigid: motor = link side
     np.testing.assert_array_equal(r["monitors"]["mine"]["residual"], mu)
-    np.testing.assert_array_equal(r["monitors"]["scalar"]["residual"][:, 0], e)
+    # a scalar residual comes back (T,), as it went in and as EnergyObserver.run gives it
+    assert r["monitors"]["scalar"]["residual"].shape == e.shape == (len(t),)
+    np.testing.assert_array_equal(r["monitors"]["scalar"]["residual"], e)
     # monitor messages carry the header stamp (integer nanoseconds); joint states the exact t
     np.testing.assert_allclose(r["monitors"]["mine"]["t"], t, rtol=0, atol=1e-9)
 
@@ -494,6 +496,12 @@ def test_plot_recording_writes_a_png(tmp_path, ideal_demo):
     assert len(fig.axes) == 3  # two joints + the timeline
     with pytest.raises(KeyError, match="not in the recording"):
         cs.plot_recording(ideal_demo, monitor="no_such")
+    # an energy observer's scalar residual (T,): one panel, and it replays to the same array
+    r = cs.read_mcap(ideal_demo)
+    eo = [k for k in r["monitors"] if k.startswith("energy_observer")][0]
+    assert r["monitors"][eo]["residual"].ndim == 1
+    fig = cs.plot_recording(r, monitor=eo, thresholds=[0.5], path=tmp_path / "energy.png")
+    assert len(fig.axes) == 2
 
 
 def test_two_joint_state_channels_are_an_error_not_one_interleaved_series(tmp_path):

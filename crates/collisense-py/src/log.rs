@@ -25,7 +25,8 @@ fn bools<'py>(py: Python<'py>, v: Vec<bool>) -> PyResult<Bound<'py, PyAny>> {
 }
 
 /// Reads a recording into numpy arrays: `joint_state` (t, q, qd, theta, theta_dot, tau_m,
-/// tau_j), `monitors` {name: t, residual, contact, collision, contact_link}, `ground_truth`
+/// tau_j), `monitors` {name: t, residual ((T, n), or (T,) for a scalar monitor), contact,
+/// collision, contact_link}, `ground_truth`
 /// (t, tau_ext, q, qd, contacts), `events`, `joint_names`, `channels`, `truncated`.
 #[pyfunction]
 pub fn read_mcap<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
@@ -88,14 +89,23 @@ pub fn read_mcap<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyD
             "t",
             to_py_vec(py, msgs.iter().map(|m| m.timestamp.secs()).collect()),
         )?;
-        d.set_item(
-            "residual",
-            rows(
-                py,
-                &msgs.iter().map(|m| m.residual.clone()).collect::<Vec<_>>(),
-                n,
-            ),
-        )?;
+        // A scalar monitor's (an energy observer's) residual is (T,), as its run() gives it.
+        let scalar = n != 1 && !msgs.is_empty() && msgs.iter().all(|m| m.residual.len() == 1);
+        if scalar {
+            d.set_item(
+                "residual",
+                to_py_vec(py, msgs.iter().map(|m| m.residual[0]).collect()),
+            )?;
+        } else {
+            d.set_item(
+                "residual",
+                rows(
+                    py,
+                    &msgs.iter().map(|m| m.residual.clone()).collect::<Vec<_>>(),
+                    n,
+                ),
+            )?;
+        }
         d.set_item(
             "contact",
             bools(py, msgs.iter().map(|m| m.contact).collect())?,
