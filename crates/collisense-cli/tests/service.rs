@@ -470,15 +470,13 @@ fn bad_service_configurations_exit_2_naming_the_file() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown_key"));
 }
 
-#[test]
-fn latency_runs_echo_and_serve_and_the_rate_ramp() {
-    let dir = tempfile::tempdir().unwrap();
-    // A configuration that records: latency measures without the recorder, and leaves the
-    // recording alone.
-    let kept = dir.path().join("kept.mcap");
+/// The demo service configuration with `record = "dir/kept.mcap"`, where a user's recording
+/// already is: (configuration, recording).
+fn recording_config(dir: &Path) -> (PathBuf, PathBuf) {
+    let kept = dir.join("kept.mcap");
     std::fs::write(&kept, b"the user's recording").unwrap();
     let assets = root().join("assets");
-    let cfg = dir.path().join("recording.toml");
+    let cfg = dir.join("recording.toml");
     std::fs::write(
         &cfg,
         std::fs::read_to_string(config())
@@ -498,6 +496,51 @@ fn latency_runs_echo_and_serve_and_the_rate_ramp() {
     )
     .unwrap();
     assert!(std::fs::read_to_string(&cfg).unwrap().contains("record = "));
+    (cfg, kept)
+}
+
+/// `serve --no-record` records nothing whatever the configuration says, and cannot be given
+/// with `--record`.
+#[test]
+fn serve_no_record_leaves_the_configured_recording_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let (cfg, kept) = recording_config(dir.path());
+    let service = prefix("norecord");
+    let mut child = Command::new(EXE)
+        .args(["--json", "serve", "--config"])
+        .arg(&cfg)
+        .args(["--service", &service, "--no-record"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut out = BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    out.read_line(&mut line).unwrap();
+    assert!(line.starts_with("ready"), "{line:?}");
+    terminate(&mut child);
+    assert!(child.wait().unwrap().success());
+    let mut rest = String::new();
+    out.read_to_string(&mut rest).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(rest.trim()).unwrap();
+    assert_eq!(summary["recording"], serde_json::Value::Null, "{summary}");
+    assert_eq!(std::fs::read(&kept).unwrap(), b"the user's recording");
+    let o = Command::new(EXE)
+        .args(["serve", "--config"])
+        .arg(&cfg)
+        .args(["--record", "x.mcap", "--no-record"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--no-record"));
+}
+
+#[test]
+fn latency_runs_echo_and_serve_and_the_rate_ramp() {
+    let dir = tempfile::tempdir().unwrap();
+    // A configuration that records: latency measures without the recorder, and leaves the
+    // recording alone.
+    let (cfg, kept) = recording_config(dir.path());
     let out = Command::new(EXE)
         .args(["--quiet", "--json", "latency", "--config"])
         .arg(&cfg)
