@@ -386,8 +386,9 @@ fn a_late_sample_after_a_refused_one_is_reordered() {
     assert_eq!((p.counters.missed, p.counters.restarts), (1, 0));
 }
 
-/// A restart whose sample is refused (a new publisher sending the wrong joint count) leaves
-/// the stream as it was: no observer reset, and the old publisher's next sample goes on.
+/// A restart whose sample is refused (a new publisher sending the wrong joint count, or a NaN)
+/// leaves the stream as it was: no observer reset, and the old publisher's next sample goes
+/// on.
 #[test]
 fn a_refused_restart_leaves_the_stream_alone() {
     let r = robot();
@@ -396,11 +397,19 @@ fn a_refused_restart_leaves_the_stream_alone() {
     for k in 0..200u64 {
         let s = sample(&r, k, T0 + k * MS, if k > 50 { 4.0 } else { 0.0 }, 2);
         if k % 20 == 10 {
+            // refused before the monitor sees it, or by the monitor after the reset (which
+            // restart_step then undoes)
             let mut stray = s;
             stray.seq = 7;
-            stray.dof = 6;
+            let expect = if k % 40 == 10 {
+                stray.dof = 6;
+                status::WRONG_DOF
+            } else {
+                stray.qd[1] = f64::NAN;
+                status::NON_FINITE
+            };
             let a = p.process(&stray, true).msg;
-            assert_eq!(a.status, status::WRONG_DOF, "{:?}", status::names(a.status));
+            assert_eq!(a.status, expect, "{:?}", status::names(a.status));
         }
         let a = p.process(&s, false).msg;
         let b = clean.process(&s, false).msg;
