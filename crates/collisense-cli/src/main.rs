@@ -179,7 +179,9 @@ enum Command {
         /// Service name prefix.
         #[arg(long, default_value = "collisense")]
         service: String,
-        /// Real-time factor (2 = twice as fast as real time).
+        /// Real-time factor (2 = twice as fast as real time). The stamps stay the simulated
+        /// times from the start on CLOCK_MONOTONIC, so at a speed above 1 they run ahead of
+        /// the clock (the observers still integrate over the simulated time).
         #[arg(long, default_value_t = 1.0)]
         speed: f64,
         /// Seconds to wait for a service to subscribe before starting.
