@@ -91,21 +91,13 @@ pub fn read_mcap<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyD
         )?;
         // A scalar monitor's (an energy observer's) residual is (T,), as its run() gives it.
         let scalar = n != 1 && !msgs.is_empty() && msgs.iter().all(|m| m.residual.len() == 1);
-        if scalar {
-            d.set_item(
-                "residual",
-                to_py_vec(py, msgs.iter().map(|m| m.residual[0]).collect()),
-            )?;
+        let residual = if scalar {
+            to_py_vec(py, msgs.iter().map(|m| m.residual[0]).collect()).into_any()
         } else {
-            d.set_item(
-                "residual",
-                rows(
-                    py,
-                    &msgs.iter().map(|m| m.residual.clone()).collect::<Vec<_>>(),
-                    n,
-                ),
-            )?;
-        }
+            let r: Vec<Vec<f64>> = msgs.iter().map(|m| m.residual.clone()).collect();
+            rows(py, &r, n)
+        };
+        d.set_item("residual", residual)?;
         d.set_item(
             "contact",
             bools(py, msgs.iter().map(|m| m.contact).collect())?,

@@ -206,15 +206,14 @@ fn to_log(
         tau_m: v(&js.tau_m),
         tau_j: v(&js.tau_j),
     };
-    let m = n;
-    let k = if mo.scalar != 0 { 1 } else { m };
+    let k = if mo.scalar != 0 { 1 } else { n };
     let link = mo.contact_link_name();
     let b = collisense_log::MonitorMsg {
         timestamp: Stamp::from_nanos(rel_ns),
         residual: mo.residual[..k].to_vec(),
         contact: mo.contact != 0,
         collision: mo.collision != 0,
-        collision_joints: (0..m)
+        collision_joints: (0..n)
             .map(|i| mo.collision_joints & (1 << i) != 0)
             .collect(),
         collision_time: (mo.collision_stamp_ns != 0)

@@ -307,13 +307,19 @@ fn effect_value(list: &[(&str, f64)], key: &str) -> f64 {
     list.iter().find(|r| r.0 == key).map_or(0.0, |r| r.1)
 }
 
-/// The 1-based rank of effect `key` in a list sorted by decreasing size, among the
-/// noise-free effects (Fig. 8 is simulated without noise); 99 if absent.
-fn noise_free_rank(list: &[(&str, f64)], key: &str) -> f64 {
+/// The 1-based rank of effect `key` in a list sorted by decreasing size, leaving out the
+/// effects `left_out`; 99 if absent.
+fn rank_without(list: &[(&str, f64)], key: &str, left_out: &[&str]) -> f64 {
     list.iter()
-        .filter(|r| r.0 != "torque_noise")
+        .filter(|r| !left_out.contains(&r.0))
         .position(|r| r.0 == key)
         .map_or(99.0, |p| (p + 1) as f64)
+}
+
+/// The 1-based rank of effect `key` among the noise-free effects (Fig. 8 is simulated
+/// without noise); 99 if absent.
+fn noise_free_rank(list: &[(&str, f64)], key: &str) -> f64 {
+    rank_without(list, key, &["torque_noise"])
 }
 
 /// [Fig. 8] Each effect alone on mu_2.
@@ -433,17 +439,13 @@ pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     // The survey introduces Fig. 8 with "the parasitic effects on the measurements of tau_J
     // and qd": the measurement effects ranked apart from the link friction and the model's
     // mass error (items 6 and 7 of Sec. VII-B), noise-free as the survey's.
+    let not_measurement = ["torque_noise", "link_friction", "payload_model_error"];
     let measurement: Vec<&str> = ranked
         .iter()
         .map(|r| r.0)
-        .filter(|n| !["torque_noise", "link_friction", "payload_model_error"].contains(n))
+        .filter(|n| !not_measurement.contains(n))
         .collect();
-    let measurement_rank = |key: &str| {
-        measurement
-            .iter()
-            .position(|n| *n == key)
-            .map_or(99.0, |p| (p + 1) as f64)
-    };
+    let measurement_rank = |key: &str| rank_without(&ranked, key, &not_measurement);
     r.table.push(row(&[
         "-".into(),
         format!(
