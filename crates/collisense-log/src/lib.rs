@@ -6,6 +6,7 @@
 
 mod chunk_reader;
 mod joint_state_json;
+mod linear_scan;
 pub mod messages;
 pub mod ros2;
 mod stream;
@@ -17,7 +18,6 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use mcap::read::Options;
 use mcap::records::MessageHeader;
 
 pub use messages::*;
@@ -515,11 +515,15 @@ pub fn read_joint_states(path: &Path) -> Result<Recording, LogError> {
 const MAGIC: &[u8] = b"\x89MCAP0\r\n";
 
 /// A finished file is read in place: its summary from the end, then only the chunks wanted.
-/// Anything else is read whole and linearly.
+/// Anything else is read from disk record by record (a file that cannot be opened, or has
+/// no MCAP magic, from its bytes, whose reader says what is wrong).
 fn read_path(path: &Path, streams: Streams) -> Result<Recording, LogError> {
     let file = path.display().to_string();
     if let Some(rec) = read_file_indexed(path, &file, streams) {
         return rec;
+    }
+    if let Some((scan, finished)) = linear_scan::LinearScan::open(path) {
+        return read_linear(scan, &file, streams, !finished);
     }
     let data = std::fs::read(path).map_err(|e| io(&file, format!("cannot read: {e}")))?;
     read_bytes_with(&data, &file, streams)
@@ -659,7 +663,8 @@ pub fn read_bytes_with(data: &[u8], file: &str, streams: Streams) -> Result<Reco
             return rec;
         }
     }
-    read_linear(data, file, streams, !finished)
+    let scan = linear_scan::LinearScan::from_bytes(data, finished);
+    read_linear(scan, file, streams, !finished)
 }
 
 /// What a channel's messages are, from its topic, schema and encoding; `Err` is the reason
@@ -673,6 +678,31 @@ pub(crate) enum Kind {
     Monitor(String),
     Ros,
     Other,
+}
+
+/// Records a joint-state channel `ch` in `rec`: the channel, and the joint names and robot its
+/// metadata carries.
+pub(crate) fn joint_state_header(ch: &mcap::Channel, rec: &mut Recording) {
+    let schema = ch.schema.as_ref().map_or("", |s| s.name.as_str());
+    rec.channels.push((ch.topic.clone(), schema.to_owned()));
+    if let Some(names) = ch.metadata.get("joint_names") {
+        rec.joint_names = serde_json::from_str(names).unwrap_or_default();
+    }
+    if let (Some(name), Some(urdf)) = (ch.metadata.get("robot_name"), ch.metadata.get("robot_urdf"))
+    {
+        rec.robot = Some(RobotSource {
+            name: name.clone(),
+            urdf: urdf.clone(),
+            profile: ch.metadata.get("robot_profile").cloned(),
+        });
+    }
+}
+
+/// Why a message on a second joint-state channel beside `topic` is refused.
+pub(crate) fn second_joint_state_channel(topic: &str) -> String {
+    format!(
+        "a second joint-state channel beside {topic}: collisense reads one series; write the other to another file"
+    )
 }
 
 pub(crate) fn kind(ch: &mcap::Channel) -> Result<Kind, String> {
@@ -826,20 +856,10 @@ impl<'f> Collector<'f> {
             .as_ref()
             .map(|s| s.name.clone())
             .unwrap_or_default();
-        self.rec.channels.push((ch.topic.clone(), schema));
         if ch.topic == JOINT_STATE {
-            if let Some(names) = ch.metadata.get("joint_names") {
-                self.rec.joint_names = serde_json::from_str(names).unwrap_or_default();
-            }
-            if let (Some(name), Some(urdf)) =
-                (ch.metadata.get("robot_name"), ch.metadata.get("robot_urdf"))
-            {
-                self.rec.robot = Some(RobotSource {
-                    name: name.clone(),
-                    urdf: urdf.clone(),
-                    profile: ch.metadata.get("robot_profile").cloned(),
-                });
-            }
+            joint_state_header(ch, &mut self.rec);
+        } else {
+            self.rec.channels.push((ch.topic.clone(), schema));
         }
         self.channels.insert(
             ch.id,
@@ -885,9 +905,7 @@ impl<'f> Collector<'f> {
         if let Some(first) = first {
             match first {
                 Some((k, topic)) if *k != id => {
-                    return Err(bad(format!(
-                        "a second joint-state channel beside {topic}: collisense reads one series; write the other to another file"
-                    )));
+                    return Err(bad(second_joint_state_channel(topic)));
                 }
                 Some(_) => {}
                 None => *first = Some((id, c.topic.clone())),
@@ -1091,58 +1109,59 @@ fn read_indexed(
 }
 
 /// Reads record by record, from the start: for cut files and files without a usable summary.
-fn read_linear(
-    data: &[u8],
+/// Reads a file record by record with `scan`; `truncated` if it is not finished.
+fn read_linear<R: std::io::Read>(
+    mut scan: linear_scan::LinearScan<R>,
     file: &str,
     streams: Streams,
     truncated: bool,
 ) -> Result<Recording, LogError> {
-    // A crashed recording may end in zeros after the cut: they are no records.
-    let data = if truncated {
-        let end = data.iter().rposition(|&b| b != 0).map_or(0, |i| i + 1);
-        &data[..end]
-    } else {
-        data
-    };
-    // Chunk CRCs are checked: a damaged chunk is an error, never data.
-    let stream = mcap::MessageStream::new_with_options(
-        data,
-        Options::IgnoreEndMagic | Options::ValidateChunkCrcs,
-    )
-    .map_err(|e| LogError::Mcap {
-        file: file.to_owned(),
-        message: e.to_string(),
-    })?;
     let mut col = Collector::new(file);
     // A finished file ends with the footer and the magic; anything else was cut short.
     col.rec.truncated = truncated;
-    for item in stream {
-        let msg = match item {
-            Ok(m) => m,
-            Err(e) => {
-                // A killed recording ends inside a chunk or the summary: keep what was read.
-                let text = e.to_string();
-                if matches!(
-                    e,
-                    mcap::McapError::UnexpectedEof | mcap::McapError::UnexpectedEoc
-                ) || text.contains("EOF")
-                    || text.contains("end of")
-                {
-                    col.rec.truncated = true;
-                    break;
-                }
-                return Err(LogError::Mcap {
-                    file: file.to_owned(),
-                    message: text,
-                });
+    let mut channels: HashMap<u16, mcap::Channel<'static>> = HashMap::new();
+    let mut failed = None;
+    let end = scan.run(|item| {
+        let (id, data) = match item {
+            linear_scan::Item::Channel(ch) => {
+                channels.entry(ch.id).or_insert(ch);
+                return true;
             }
+            linear_scan::Item::Message { channel, data } => (channel, data),
         };
-        col.see(&msg.channel);
-        if !wanted(streams, &msg.channel) {
-            continue;
+        let Some(ch) = channels.get(&id) else {
+            failed = Some(LogError::Mcap {
+                file: file.to_owned(),
+                message: format!("a message on channel {id}, which no channel record defines"),
+            });
+            return false;
+        };
+        col.see(ch);
+        if !wanted(streams, ch) {
+            return true;
         }
-        let m = decode(&col.channels[&msg.channel.id].kind, &msg.data);
-        col.take(msg.channel.id, m)?;
+        let m = decode(&col.channels[&id].kind, data);
+        match col.take(id, m) {
+            Ok(()) => true,
+            Err(e) => {
+                failed = Some(e);
+                false
+            }
+        }
+    });
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    match end {
+        // A killed recording ends inside a chunk or the summary: keep what was read.
+        Ok(linear_scan::End::Cut) => col.rec.truncated = true,
+        Ok(_) => {}
+        Err(message) => {
+            return Err(LogError::Mcap {
+                file: file.to_owned(),
+                message,
+            });
+        }
     }
     col.finish()
 }

@@ -3,20 +3,26 @@
 //! A replay through [`crate::read_joint_states`] first builds every sample in memory and only
 //! then runs the monitors. Streaming instead decodes chunk k + 1, k + 2, ... on worker threads
 //! while the caller runs its monitors on chunk k, so a replay costs about the slower of the
-//! two rather than their sum, in memory bounded by a few chunks.
+//! two rather than their sum, in memory bounded by a few chunks. A file of ours that its
+//! summary cannot index (a killed recording) streams too: read record by record on a worker
+//! thread, in memory of about a chunk.
 
 use std::path::Path;
 use std::sync::mpsc;
 
 use crate::chunk_reader::ChunkReader;
+use crate::linear_scan::{Item, LinearScan, count_messages};
 use crate::{
-    JOINT_STATE, Kind, LogError, Recording, RobotSource, SharedFile, decode_joint_state_into, kind,
-    open_summary, read_joint_states,
+    JOINT_STATE, Kind, LogError, Recording, SharedFile, decode_joint_state_into,
+    joint_state_header, kind, open_summary, read_joint_states, second_joint_state_channel,
 };
 use crate::{JointStateMsg, Stamp};
 
 /// Chunks a worker may decode ahead of the caller.
 const AHEAD: usize = 4;
+
+/// Joint states per batch when a file is read record by record.
+const LINEAR_BATCH: usize = 1024;
 
 /// A chunk's joint states, flat: the caller refills one message from it, so no sample costs
 /// an allocation (or a free on another thread than the one that allocated it).
@@ -57,7 +63,14 @@ enum Source {
         kind: Kind,
         expected: usize,
     },
-    /// Anything else (a cut file, a ROS 2 file, no summary): read whole first.
+    /// A file of ours without a usable summary (cut short, say): read record by record,
+    /// from just after its joint-state channel.
+    Linear {
+        scan: Box<LinearScan>,
+        channel: u16,
+        kind: Kind,
+    },
+    /// Anything else (a ROS 2 file, a foreign one): read whole first.
     Loaded(Vec<JointStateMsg>),
 }
 
@@ -68,7 +81,7 @@ pub struct JointStateStream {
     /// file its `channels` holds the joint-state channel only).
     pub info: Recording,
     /// How many joint states the recording holds (for a finished file, as its summary and
-    /// message indexes count them).
+    /// message indexes count them; for a cut one, as its complete chunks do).
     pub len: usize,
     source: Source,
     /// For [`JointStateStream::select_joints`]: the recording's joint count (every array
@@ -80,11 +93,15 @@ pub struct JointStateStream {
 }
 
 impl JointStateStream {
-    /// Opens a recording for streaming: a finished collisense file through its summary,
-    /// anything [`read_joint_states`] reads by reading it whole.
+    /// Opens a recording for streaming: a finished collisense file through its summary, a
+    /// cut one record by record, anything else [`read_joint_states`] reads by reading it
+    /// whole.
     pub fn open(path: &Path) -> Result<Self, LogError> {
         let name = path.display().to_string();
         if let Some(s) = Self::open_indexed(path, &name) {
+            return Ok(s);
+        }
+        if let Some(s) = Self::open_linear(path, &name) {
             return Ok(s);
         }
         let mut info = read_joint_states(path)?;
@@ -138,29 +155,8 @@ impl JointStateStream {
         if indexed != expected as u64 {
             return None;
         }
-        let mut info = Recording {
-            joint_names: ch
-                .metadata
-                .get("joint_names")
-                .and_then(|n| serde_json::from_str(n).ok())
-                .unwrap_or_default(),
-            ..Default::default()
-        };
-        if let (Some(n), Some(urdf)) =
-            (ch.metadata.get("robot_name"), ch.metadata.get("robot_urdf"))
-        {
-            info.robot = Some(RobotSource {
-                name: n.clone(),
-                urdf: urdf.clone(),
-                profile: ch.metadata.get("robot_profile").cloned(),
-            });
-        }
-        let schema = ch
-            .schema
-            .as_ref()
-            .map(|s| s.name.clone())
-            .unwrap_or_default();
-        info.channels.push((ch.topic.clone(), schema));
+        let mut info = Recording::default();
+        joint_state_header(ch, &mut info);
         Some(JointStateStream {
             name: name.to_owned(),
             len: expected,
@@ -170,6 +166,51 @@ impl JointStateStream {
                 channel: ch.id,
                 kind: k,
                 expected,
+            },
+            order: None,
+            recorded: info.joint_names.clone(),
+            info,
+        })
+    }
+
+    /// A file that starts as ours but has no summary to index it (a killed recorder's):
+    /// scanned up to its joint-state channel, and its joint states counted from its message
+    /// indexes. `None` leaves the file to the whole-file reader: no such channel before the
+    /// first message (a foreign file), one of another schema (the reader says what is
+    /// wrong), or no joint states on it (there may be ROS 2 ones).
+    fn open_linear(path: &Path, name: &str) -> Option<Self> {
+        let (mut scan, finished) = LinearScan::open(path)?;
+        let mut found = None;
+        scan.run(|item| match item {
+            Item::Channel(ch) if ch.topic == JOINT_STATE => {
+                found = Some(ch);
+                false
+            }
+            Item::Channel(_) => true,
+            Item::Message { .. } => false,
+        })
+        .ok()?;
+        let ch = found?;
+        let k = match kind(&ch) {
+            Ok(k @ (Kind::JointState | Kind::JointStateCdr)) => k,
+            _ => return None,
+        };
+        let len = count_messages(path, ch.id)?;
+        if len == 0 {
+            return None;
+        }
+        let mut info = Recording {
+            truncated: !finished,
+            ..Default::default()
+        };
+        joint_state_header(&ch, &mut info);
+        Some(JointStateStream {
+            name: name.to_owned(),
+            len,
+            source: Source::Linear {
+                scan: Box::new(scan),
+                channel: ch.id,
+                kind: k,
             },
             order: None,
             recorded: info.joint_names.clone(),
@@ -228,7 +269,7 @@ impl JointStateStream {
     /// message (its error names the channel and index) or when `each` returns `false`;
     /// returns how many states `each` saw.
     pub fn for_each(
-        self,
+        mut self,
         mut each: impl FnMut(usize, &JointStateMsg) -> bool,
     ) -> Result<usize, LogError> {
         let bad = |index: usize, message: String| LogError::Message {
@@ -267,7 +308,12 @@ impl JointStateStream {
             last = Some(t);
             Ok(each(index, m))
         };
-        let (file, chunks, channel, joint_state, expected) = match &self.source {
+        let (file, chunks, channel, joint_state, expected) = match &mut self.source {
+            Source::Linear {
+                scan,
+                channel,
+                kind,
+            } => return linear(scan, *channel, kind, &mut take, &bad),
             Source::Loaded(states) => {
                 // Already checked in order by the whole-file reader.
                 for (k, m) in states.iter().enumerate() {
@@ -283,7 +329,7 @@ impl JointStateStream {
                 channel,
                 kind,
                 expected,
-            } => (file, chunks, *channel, kind, *expected),
+            } => (&*file, &*chunks, *channel, &*kind, *expected),
         };
         let workers = std::thread::available_parallelism()
             .map_or(1, |n| n.get())
@@ -362,6 +408,82 @@ impl JointStateStream {
             Ok(index)
         })
     }
+}
+
+/// The joint states of channel `channel`, read on by `scan` on a worker thread and handed
+/// to `take` in batches.
+fn linear(
+    scan: &mut LinearScan,
+    channel: u16,
+    kind: &Kind,
+    take: &mut dyn FnMut(&JointStateMsg, usize) -> Result<bool, LogError>,
+    bad: &dyn Fn(usize, String) -> LogError,
+) -> Result<usize, LogError> {
+    std::thread::scope(|s| {
+        let (tx, rx) = mpsc::sync_channel::<Batch>(AHEAD);
+        s.spawn(move || {
+            let mut scratch = JointStateMsg::default();
+            let mut batch = Batch::with_capacity((0, 0));
+            // Further /joint_state channels: a message on one is an error, as when read whole.
+            let mut others = Vec::new();
+            let end = scan.run(|item| match item {
+                Item::Channel(ch) => {
+                    if ch.topic == JOINT_STATE && ch.id != channel && !others.contains(&ch.id) {
+                        others.push(ch.id);
+                    }
+                    true
+                }
+                Item::Message { channel: id, data } => {
+                    if id == channel {
+                        if let Err(e) = decode_joint_state_into(kind, data, &mut scratch) {
+                            batch.bad = Some(e);
+                            return false;
+                        }
+                        batch.push(&scratch);
+                    } else if others.contains(&id) {
+                        batch.bad = Some(second_joint_state_channel(JOINT_STATE));
+                        return false;
+                    }
+                    if batch.heads.len() < LINEAR_BATCH {
+                        return true;
+                    }
+                    let size = (batch.heads.len(), batch.values.len());
+                    let full = std::mem::replace(&mut batch, Batch::with_capacity(size));
+                    // A send fails when the caller has stopped: stop too.
+                    tx.send(full).is_ok()
+                }
+            });
+            if let Err(e) = end {
+                batch
+                    .bad
+                    .get_or_insert(format!("the file cannot be read on: {e}"));
+            }
+            let _ = tx.send(batch);
+        });
+        let mut m = JointStateMsg::default();
+        let mut index = 0;
+        for batch in rx {
+            let mut at = 0;
+            for &(timestamp, t, lens) in &batch.heads {
+                m.timestamp = timestamp;
+                m.t = t;
+                for (v, n) in m.arrays_mut().into_iter().zip(lens) {
+                    v.clear();
+                    v.extend_from_slice(&batch.values[at..at + n as usize]);
+                    at += n as usize;
+                }
+                let go_on = take(&m, index)?;
+                index += 1;
+                if !go_on {
+                    return Ok(index);
+                }
+            }
+            if let Some(e) = batch.bad {
+                return Err(bad(index, e));
+            }
+        }
+        Ok(index)
+    })
 }
 
 /// Every array of `m` has `n` entries or none (a ROS message without efforts, say).

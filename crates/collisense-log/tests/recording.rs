@@ -610,6 +610,78 @@ fn the_indexed_the_linear_and_the_streamed_reading_agree() {
     }
 }
 
+/// A cut recording streams record by record, not read whole: for cuts anywhere (inside a
+/// chunk, just after one before its message index, inside the index) and with zeros after
+/// the cut, the stream hands out exactly what the whole-file reader keeps, and `len` counts
+/// it beforehand.
+#[test]
+fn a_cut_file_streams_what_the_whole_file_reader_keeps_and_counts_it() {
+    for compression in [Compression::Zstd, Compression::None] {
+        let w = write(
+            3,
+            3000,
+            &RecordOptions {
+                compression,
+                ..Default::default()
+            },
+        );
+        let (_, chunks) = joint_state_chunks(&w.bytes);
+        let end = |c: &mcap::records::ChunkIndex| (c.chunk_start_offset + c.chunk_length) as usize;
+        let mut cuts: Vec<usize> = (1..40).map(|k| w.bytes.len() * k / 40).collect();
+        for c in &chunks[..3] {
+            cuts.extend([end(c) - 1, end(c), end(c) + 1, end(c) + 20]);
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cut.mcap");
+        let mut kept = 0;
+        for cut in cuts {
+            for zeros in [0, 5000] {
+                let mut bytes = w.bytes[..cut].to_vec();
+                bytes.extend(std::iter::repeat_n(0u8, zeros));
+                std::fs::write(&path, &bytes).unwrap();
+                let whole = read_joint_states(&path).unwrap();
+                let s = JointStateStream::open(&path).unwrap();
+                assert!(whole.truncated && s.info.truncated, "cut at {cut}");
+                assert_eq!(s.len, whole.joint_states.len(), "cut at {cut}");
+                if !whole.joint_states.is_empty() {
+                    assert_eq!(s.info.joint_names, names(3));
+                }
+                assert_eq!(streamed(&path).unwrap(), whole.joint_states, "cut at {cut}");
+                kept += usize::from(!whole.joint_states.is_empty());
+            }
+        }
+        assert!(kept > 60, "{kept} cuts kept joint states");
+    }
+}
+
+/// A byte flipped in a chunk of a cut file is an error that names the file and the channel
+/// when streamed, as when read whole: never a wrong joint angle.
+#[test]
+fn a_damaged_chunk_of_a_cut_file_is_an_error_when_streamed() {
+    let w = write(
+        7,
+        2000,
+        &RecordOptions {
+            compression: Compression::None,
+            ..Default::default()
+        },
+    );
+    let (_, chunks) = joint_state_chunks(&w.bytes);
+    let c = &chunks[chunks.len() / 2];
+    let mid = (c.chunk_start_offset + c.chunk_length / 2) as usize;
+    let mut bytes = w.bytes[..w.bytes.len() * 9 / 10].to_vec();
+    bytes[mid] ^= 0x01;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("flipped.mcap");
+    std::fs::write(&path, &bytes).unwrap();
+    let e = streamed(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("flipped.mcap") && e.contains("/joint_state") && e.contains("CRC"),
+        "{e}"
+    );
+    assert!(read_joint_states(&path).is_err());
+}
+
 /// The `/joint_state` channel id of a finished file and the chunks holding it, in file order.
 fn joint_state_chunks(bytes: &[u8]) -> (u16, Vec<mcap::records::ChunkIndex>) {
     let summary = mcap::Summary::read(bytes).unwrap().unwrap();
