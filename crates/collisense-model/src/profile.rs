@@ -126,7 +126,9 @@ pub struct JointProfile {
     pub gear_ratio: f64,
     /// Joint torque limit `tau_J,max` [N m] (0: unknown).
     pub torque_limit: f64,
-    /// Motor torque limit [N m] (0: unknown).
+    /// Motor torque limit [N m] (0: unknown). Recorded, not enforced: the simulator does not
+    /// clamp its commands to it (the LWR's stop of Fig. 15 asks far more of its drives than
+    /// the profile's estimate; see the simulator's `Runner` doc).
     pub motor_torque_limit: f64,
     /// Full scale of the joint torque sensor [N m] (0: unknown).
     pub torque_sensor_range: f64,

@@ -36,9 +36,9 @@ pub struct ControllerSpec {
     /// Damping ratio for inertia-scaled gains.
     #[serde(default = "default_zeta")]
     pub zeta: f64,
-    /// Explicit proportional gains.
+    /// Explicit proportional gains [N m/rad; for `computed_torque`, 1/s^2 on the error].
     pub kp: Option<Vec<f64>>,
-    /// Explicit derivative gains.
+    /// Explicit derivative gains [N m s/rad; for `computed_torque`, 1/s].
     pub kd: Option<Vec<f64>>,
     /// Cartesian impedance: the controlled link.
     pub link: Option<String>,
@@ -524,6 +524,12 @@ enum Reaction {
 }
 
 /// A scenario ready to run.
+///
+/// Motor torques are not limited: the profile's `motor_torque_limit` is not applied. On the
+/// LWR with every effect on, the controllers' commands carry the differentiated 400-increment
+/// encoder through their damping (spikes of tens of N m), and the stop of Figs. 15-16 asks
+/// up to about 3.9 kN m of joint 2 (a limit of 180 N m). Clamped to the profile's limits the
+/// arm comes to rest in about 400 ms there, not the survey's 200 ms.
 pub struct Runner<const N: usize> {
     /// The robot (true model).
     pub robot: Robot<N>,
@@ -837,13 +843,15 @@ impl<const N: usize> Runner<N> {
                 }
             })
         };
-        let gains = |v: &Option<Vec<f64>>, key: &str, default: f64| match v {
+        // The gains given, or `default`.
+        let gains = |v: &Option<Vec<f64>>, key: &str, default: JointVector<N>| match v {
             Some(v) if v.iter().any(|x| *x < 0.0) => Err(err(file, key, "must be >= 0".into())),
             Some(v) => vector::<N>(v, n, file, key),
-            None => Ok(scaled(default)),
+            None => Ok(default),
         };
-        let kp = gains(&c.kp, "[controller] kp", c.omega * c.omega)?;
-        let kd = gains(&c.kd, "[controller] kd", 2.0 * c.zeta * c.omega)?;
+        let (wp, wd) = (c.omega * c.omega, 2.0 * c.zeta * c.omega);
+        let kp = gains(&c.kp, "[controller] kp", scaled(wp))?;
+        let kd = gains(&c.kd, "[controller] kd", scaled(wd))?;
         let flexible = params.is_flexible(n).then_some(params.stiffness);
         let controller: Box<dyn Controller<N>> = match c.kind.as_str() {
             "pd_gravity" => Box::new(PdGravity {
@@ -858,10 +866,24 @@ impl<const N: usize> Runner<N> {
                 flexible,
                 torque_feedback: (c.torque_feedback, c.torque_damping),
             }),
-            "computed_torque" => Box::new(ComputedTorque {
-                kp: JointVector::from_element(c.omega * c.omega),
-                kd: JointVector::from_element(2.0 * c.zeta * c.omega),
-            }),
+            "computed_torque" => {
+                if flexible.is_some() {
+                    return Err(err(
+                        file,
+                        "[controller] kind",
+                        "computed_torque is the rigid law (5) and the robot has elastic joints: \
+                         use pd_gravity or joint_impedance, or set `rigid = true`"
+                            .into(),
+                    ));
+                }
+                // Gains on the error's acceleration [1/s^2, 1/s], not torques: given, or from
+                // the bandwidth, the same for every joint.
+                let same = JointVector::<N>::from_element;
+                Box::new(ComputedTorque {
+                    kp: gains(&c.kp, "[controller] kp", same(wp))?,
+                    kd: gains(&c.kd, "[controller] kd", same(wd))?,
+                })
+            }
             "cartesian_impedance" => {
                 let link = c.link.as_ref().ok_or_else(|| {
                     err(
@@ -883,6 +905,7 @@ impl<const N: usize> Runner<N> {
                 let rotation = ws.body_poses()[body].rot;
                 let segments = scenario.trajectory.points.clone().unwrap_or_default();
                 for s in &segments {
+                    finite(file, "[trajectory] points", s)?;
                     if s.len() != 5 || !(s[1] > s[0]) {
                         return Err(err(file, "[trajectory] points", "cartesian segments are [t_start, t_end, dx, dy, dz] with t_end > t_start".into()));
                     }
@@ -1281,12 +1304,36 @@ impl<const N: usize> Runner<N> {
                             format!("no monitor named \"{}\"", r.monitor),
                         )
                     })?;
+                if r.kind != "none" && scenario.controller.kind == "cartesian_impedance" {
+                    // It follows its Cartesian target, not the joint trajectory a reaction
+                    // replaces: the reaction would be reported and never happen.
+                    return Err(err(
+                        file,
+                        "[reaction] kind",
+                        format!(
+                            "\"{}\" needs a joint-space controller (pd_gravity, joint_impedance, \
+                             computed_torque); cartesian_impedance follows its own target",
+                            r.kind
+                        ),
+                    ));
+                }
                 let kind = match r.kind.as_str() {
                     "stop" => Reaction::Stop,
-                    "retract" => Reaction::Retract {
-                        distance: r.distance,
-                        duration: r.duration,
-                    },
+                    "retract" => {
+                        for (key, v) in [("distance", r.distance), ("duration", r.duration)] {
+                            if !(v.is_finite() && v > 0.0) {
+                                return Err(err(
+                                    file,
+                                    &format!("[reaction] {key}"),
+                                    format!("must be finite and > 0 (is {v})"),
+                                ));
+                            }
+                        }
+                        Reaction::Retract {
+                            distance: r.distance,
+                            duration: r.duration,
+                        }
+                    }
                     "none" => Reaction::None,
                     other => {
                         return Err(err(
@@ -1488,6 +1535,13 @@ impl<const N: usize> Runner<N> {
         dq * (distance / reach)
     }
 
+    /// The controller's motor torque for the measured state `mx`. The profile's
+    /// `motor_torque_limit` is not applied (see its doc).
+    fn command(&mut self, t: f64, mx: &SimState<N>, desired: &Desired<N>) -> JointVector<N> {
+        self.controller
+            .torque(&self.sim.model, &mut self.ws, t, mx, desired)
+    }
+
     /// Plays the whole scenario, calling `on_sample` for every sample (and `progress(k, total)`).
     pub fn run(
         &mut self,
@@ -1544,28 +1598,29 @@ impl<const N: usize> Runner<N> {
             } else {
                 self.link_friction.0
             };
-            let monitor_robot = if inside {
-                &self.monitor_robot
-            } else {
-                &self.robot
-            };
             let mx = SimState {
                 q: measured.q,
                 qd: measured.qd,
                 theta: measured.theta,
                 theta_dot: measured.theta_dot,
             };
-            tau_m = self
-                .controller
-                .torque(&self.sim.model, &mut self.ws, t, &mx, &desired);
-            measured.tau_m = tau_m;
+            tau_m = self.command(t, &mx, &desired);
+            // The motor torque as measured: the command, with the chain's noise inside the
+            // effects window (drawn on every sample, so the window moves no other draw).
+            let noisy = self.sensors.motor_torque(&tau_m);
+            measured.tau_m = if inside { noisy } else { tau_m };
             if !self.sim.is_flexible() {
-                measured.tau_j = tau_m;
+                measured.tau_j = measured.tau_m;
             }
             measured.q_des = desired.0;
             measured.qd_des = desired.1;
             measured.qdd_des = desired.2;
             outputs.clear();
+            let monitor_robot = if inside {
+                &self.monitor_robot
+            } else {
+                &self.robot
+            };
             let mut fire = None;
             for (i, m) in self.monitors.iter_mut().enumerate() {
                 match m.step(monitor_robot, &mut self.ws, &measured, &self.surfaces) {
@@ -1590,13 +1645,7 @@ impl<const N: usize> Runner<N> {
             if let Some(o) = fire {
                 self.reaction_time = Some(t);
                 self.react(t, &mx.q, &desired, &o);
-                tau_m = self.controller.torque(
-                    &self.sim.model,
-                    &mut self.ws,
-                    t,
-                    &mx,
-                    &self.trajectory.sample(t),
-                );
+                tau_m = self.command(t, &mx, &self.trajectory.sample(t));
             }
             let go_on = on_sample(&RunSample {
                 measured,

@@ -353,9 +353,23 @@ impl<const N: usize> SensorChain<N> {
         f_tau.step(&mut self.tau_filt, &tau);
     }
 
+    /// The motor torque `tau_m` as measured: with its noise when that effect is on (the
+    /// controller's new command, taken after [`SensorChain::measure`] has given the state it
+    /// is computed from).
+    pub fn motor_torque(&mut self, tau_m: &JointVector<N>) -> JointVector<N> {
+        let mut tau_m = *tau_m;
+        if self.effects.motor_torque_noise && self.spec.motor_torque_noise > 0.0 {
+            for i in 0..self.n {
+                tau_m[i] += self.motor_noise.uniform(self.spec.motor_torque_noise);
+            }
+        }
+        tau_m
+    }
+
     /// One sample at time `t`: the true state, the true joint torque and the commanded motor
     /// torque -> what the monitors see. The front end's state comes from [`SensorChain::advance`];
-    /// sampling adds the delays, the tau_J noise and the 12-bit quantisation.
+    /// sampling adds the delays, the tau_J noise and the 12-bit quantisation. The motor
+    /// torque comes back as given: its noise is [`SensorChain::motor_torque`]'s.
     pub fn measure(
         &mut self,
         t: f64,
@@ -450,12 +464,6 @@ impl<const N: usize> SensorChain<N> {
         } else {
             x.theta_dot
         };
-        let mut tau_m = *tau_m;
-        if e.motor_torque_noise && s.motor_torque_noise > 0.0 {
-            for i in 0..n {
-                tau_m[i] += self.motor_noise.uniform(s.motor_torque_noise);
-            }
-        }
         self.q_prev = Some((t, q, qd));
         self.theta_prev = Some((t, theta));
         JointState {
@@ -464,7 +472,7 @@ impl<const N: usize> SensorChain<N> {
             qd,
             theta,
             theta_dot,
-            tau_m,
+            tau_m: *tau_m,
             tau_j: tau,
             ..Default::default()
         }

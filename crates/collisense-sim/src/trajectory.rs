@@ -27,12 +27,18 @@ pub struct Quintic<const N: usize> {
     pub q1: JointVector<N>,
     /// Start time \[s\].
     pub t0: f64,
-    /// Duration \[s\] (> 0).
+    /// Duration \[s\] (> 0; otherwise a step to `q1` at `t0`).
     pub duration: f64,
 }
 
 impl<const N: usize> Trajectory<N> for Quintic<N> {
     fn sample(&self, t: f64) -> (JointVector<N>, JointVector<N>, JointVector<N>) {
+        let zero = JointVector::zeros();
+        if !(self.duration > 0.0) {
+            // No time to move: a step at t0 (never the NaN of 0/0).
+            let q = if t < self.t0 { self.q0 } else { self.q1 };
+            return (q, zero, zero);
+        }
         let u = (t - self.t0) / self.duration;
         let (s, ds, dds) = quintic(u);
         let d = self.q1 - self.q0;
@@ -53,10 +59,10 @@ impl<const N: usize> Quintic<N> {
     }
 }
 
-/// Sinusoids around `q0`: `q_d = q0 + a (sin(w t + phase) - sin(phase))` per joint.
+/// Sinusoids from `q0`: `q_d = q0 + a (sin(w t + phase) - sin(phase))` per joint.
 #[derive(Clone, Debug)]
 pub struct Sinusoid<const N: usize> {
-    /// Centre.
+    /// Start, `q_d(0)` (the centre of the swing only when `phase` is 0).
     pub q0: JointVector<N>,
     /// Amplitude \[rad\].
     pub amplitude: JointVector<N>,

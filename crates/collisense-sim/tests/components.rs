@@ -1708,6 +1708,47 @@ fn scenario_errors_name_the_offending_key() {
             "[controller]",
             "unknown field `gain`",
         ),
+        // A retract of no time (0/0 in the quintic) or no distance, and a reaction the
+        // Cartesian controller would never carry out.
+        (
+            format!(
+                "{base}{ctl}[[monitor]]\nname = \"m\"\nmethod = \"momentum_observer\"\n\
+                 [reaction]\nkind = \"retract\"\nmonitor = \"m\"\nduration = 0.0\n"
+            ),
+            "[reaction] duration",
+            "must be finite and > 0",
+        ),
+        (
+            format!(
+                "{base}{ctl}[[monitor]]\nname = \"m\"\nmethod = \"momentum_observer\"\n\
+                 [reaction]\nkind = \"retract\"\nmonitor = \"m\"\ndistance = nan\n"
+            ),
+            "[reaction] distance",
+            "must be finite and > 0",
+        ),
+        (
+            format!(
+                "{base}[controller]\nkind = \"cartesian_impedance\"\nlink = \"lwr_flange\"\n\
+                 [[monitor]]\nname = \"m\"\nmethod = \"momentum_observer\"\n\
+                 [reaction]\nkind = \"stop\"\nmonitor = \"m\"\n"
+            ),
+            "[reaction] kind",
+            "needs a joint-space controller",
+        ),
+        (
+            format!(
+                "{base}[controller]\nkind = \"cartesian_impedance\"\nlink = \"lwr_flange\"\n\
+                 [trajectory]\nkind = \"cartesian\"\npoints = [[0.1, 0.6, nan, 0.0, 0.0]]\n"
+            ),
+            "[trajectory] points",
+            "must be finite",
+        ),
+        // The rigid law on elastic joints (the LWR's profile is flexible).
+        (
+            format!("{base}[controller]\nkind = \"computed_torque\"\n"),
+            "[controller] kind",
+            "elastic joints",
+        ),
     ];
     for (body, element, needle) in &cases {
         let e = load_error(body);
@@ -1976,4 +2017,81 @@ fn a_stuck_wrist_stays_stuck_at_every_step_the_simulator_takes() {
     println!("{e}");
     assert_eq!(e.element, "dt", "{e}");
     assert!(e.message.contains("omega_J dt must be <= 2"), "{e}");
+}
+
+/// The profile's `motor_torque_noise` reaches the measured motor torque of the runner: the
+/// noise is drawn on the command the controller gives at that sample (it used to be added
+/// to the previous command, then overwritten by the clean new one, so it never showed). The
+/// motion itself does not change: only what the monitors read.
+#[test]
+fn motor_torque_noise_reaches_the_measured_motor_torque() {
+    let body = |on: bool| {
+        format!(
+            "duration = 0.3\nq0 = [0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0]\n\
+             [controller]\nkind = \"pd_gravity\"\n\
+             [trajectory]\nkind = \"sinusoid\"\namplitude = [0.2]\nomega = [3.0]\n\
+             [effects]\nmotor_torque_noise = {on}\n"
+        )
+    };
+    let mut robot = lwr4();
+    robot.profile.as_mut().unwrap().sensors.motor_torque_noise = 0.4;
+    let run = |on: bool| {
+        Runner::new(&scenario(&body(on)), robot.clone(), FILE)
+            .unwrap()
+            .collect()
+    };
+    let (clean, noisy) = (run(false), run(true));
+    let mut worst = 0.0f64;
+    let mut sum2 = 0.0;
+    let mut count = 0;
+    for (a, b) in clean.iter().zip(&noisy) {
+        assert_eq!(a.truth.state, b.truth.state, "the noise moved the arm");
+        let d = b.measured.tau_m - a.measured.tau_m;
+        worst = worst.max(d.amax());
+        sum2 += d.norm_squared();
+        count += N;
+    }
+    let rms = (sum2 / count as f64).sqrt();
+    println!("motor torque noise: max {worst:.3} N m, rms {rms:.3} N m (uniform +-0.4: 0.231)");
+    assert!(worst <= 0.4 && worst > 0.35, "max {worst}");
+    assert!((rms - 0.4 / 3f64.sqrt()).abs() < 0.02, "rms {rms}");
+}
+
+/// Computed torque takes the gains it is given (acceleration gains, 1/s^2 and 1/s): with
+/// `kp = 100`, `kd = 20` the error follows `e0 (1 + 10 t) exp(-10 t)`, not the default
+/// bandwidth's (they used to be ignored).
+#[test]
+fn computed_torque_takes_explicit_gains() {
+    let q0 = v(BENT);
+    let mut r = runner(&format!(
+        "rigid = true\nfrictionless = true\nduration = 0.5\nq0 = {}\n\
+         [controller]\nkind = \"computed_torque\"\nkp = [100.0]\nkd = [20.0]\n",
+        toml_list(&q0)
+    ));
+    let e0 = v([0.05, -0.04, 0.03, 0.05, -0.05, 0.04, 0.03]);
+    r.sim.state = SimState::at_rest(q0 + e0);
+    let mut worst = 0.0f64;
+    for s in r.collect() {
+        let t = s.measured.t;
+        let expected = e0 * ((1.0 + 10.0 * t) * (-10.0 * t).exp());
+        let e = s.truth.state.q - q0;
+        worst = worst.max(((e - expected).abs().component_div(&e0.abs())).max());
+    }
+    println!("computed torque, kp = 100, kd = 20: max relative departure {worst:.2e}");
+    assert!(worst < 0.01, "relative departure {worst}");
+}
+
+/// A quintic of no duration is a step at its start, never the NaN of 0/0.
+#[test]
+fn a_quintic_of_no_duration_is_a_step() {
+    let q = Quintic::<N> {
+        q0: v([0.0; N]),
+        q1: v([1.0; N]),
+        t0: 1.0,
+        duration: 0.0,
+    };
+    let zero = V::zeros();
+    assert_eq!(q.sample(0.5), (v([0.0; N]), zero, zero));
+    assert_eq!(q.sample(1.0), (v([1.0; N]), zero, zero));
+    assert_eq!(q.sample(2.0), (v([1.0; N]), zero, zero));
 }

@@ -145,7 +145,9 @@ fn drive(
     for k in 0..samples {
         let t = (k * substeps) as f64 * h;
         let (x, tau_j) = signal(t);
-        let m = chain.measure(t, &x, &tau_j, &tau_m);
+        let mut m = chain.measure(t, &x, &tau_j, &tau_m);
+        // As the runner does: the command's noise once the controller has given it.
+        m.tau_m = chain.motor_torque(&tau_m);
         out.push(Rec { t, x, tau_j, m });
         for s in 1..=substeps {
             let (x, tau) = signal((k * substeps + s) as f64 * h);
