@@ -349,6 +349,22 @@ fn killed(signal: &str, after: Duration) -> (collisense_log::Recording, f64, f64
     let exit_s = signalled.elapsed().as_secs_f64();
     let ran = t0.elapsed().as_secs_f64();
     let rec = collisense_log::read(&out).unwrap_or_else(|e| panic!("{signal}: {e}"));
+    // A killed file (it ends in the writer's chunk in progress) streams from disk, counted
+    // beforehand, with what the whole-file reader keeps.
+    let stream = collisense_log::JointStateStream::open(&out).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(stream.len, rec.joint_states.len(), "{signal}: counted");
+    let mut same = 0;
+    let seen = stream
+        .for_each(|k, m| {
+            same += usize::from(rec.joint_states.get(k) == Some(m));
+            true
+        })
+        .unwrap_or_else(|e| panic!("{signal}: {e}"));
+    assert_eq!(
+        (seen, same),
+        (rec.joint_states.len(), seen),
+        "{signal}: streamed"
+    );
     // Keep the directory alive until read.
     drop(dir);
     (rec, ran, exit_s)

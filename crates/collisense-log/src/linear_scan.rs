@@ -43,6 +43,8 @@ pub(crate) struct LinearScan<R = std::io::Take<File>> {
     reader: LinearReader,
     file: R,
     schemas: HashMap<u16, Arc<mcap::Schema<'static>>>,
+    /// Ends in the magic: a record ending early is damage, not a cut.
+    finished: bool,
 }
 
 /// The file's length once zeros after a cut are left off; `true` if it is finished (ends in
@@ -105,6 +107,7 @@ impl LinearScan {
                 reader: reader(end),
                 file: file.take(end),
                 schemas: HashMap::new(),
+                finished,
             },
             finished,
         ))
@@ -124,6 +127,7 @@ impl<'a> LinearScan<&'a [u8]> {
             reader: reader(end as u64),
             file: &data[..end],
             schemas: HashMap::new(),
+            finished,
         }
     }
 }
@@ -147,7 +151,9 @@ impl<R: Read> LinearScan<R> {
                     continue;
                 }
                 Ok(LinearReadEvent::Record { opcode, data }) => (opcode, data),
+                // A cut inside a chunk may also end the chunk's records early.
                 Err(mcap::McapError::UnexpectedEof) => return Ok(End::Cut),
+                Err(mcap::McapError::UnexpectedEoc) if !self.finished => return Ok(End::Cut),
                 Err(e) => return Err(e.to_string()),
             };
             let go_on = match opcode {
@@ -237,10 +243,13 @@ pub(crate) fn count_messages(path: &Path, channel: u16) -> Option<usize> {
             break;
         }
         let len = u64::from_le_bytes(head[1..9].try_into().ok()?);
-        let next = at.checked_add(9)?.checked_add(len)?;
-        if next > end {
-            break;
+        // A record past the end: the cut one (a writer's chunk in progress has length
+        // u64::MAX until it is finished).
+        match at.checked_add(9).and_then(|x| x.checked_add(len)) {
+            Some(next) if next <= end => {}
+            _ => break,
         }
+        let next = at + 9 + len;
         match head[0] {
             op::CHUNK => {
                 if let Some((start, len, indexed)) = chunk.take() {

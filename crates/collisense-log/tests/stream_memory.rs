@@ -1,4 +1,4 @@
-//! Streaming a cut recording holds about a chunk, not the file: a global allocator follows
+//! Streaming a killed recording holds about a chunk, not the file: a global allocator follows
 //! the heap's peak during `JointStateStream::open` and `for_each`, against that of reading
 //! its joint states whole. One test in its own binary, so no other test's allocations count.
 
@@ -71,14 +71,20 @@ fn a_cut_recording_streams_in_memory_of_a_few_chunks() {
             tau_j: v(5, 2.9),
         })
         .unwrap();
+        // Other channels go to the writer's chunk in progress, as a simulation's do.
+        rec.ground_truth(&GroundTruthMsg {
+            timestamp: Stamp::from_secs(t),
+            tau_ext: v(6, 0.5),
+            q: v(0, 1.1),
+            qd: v(1, 2.3),
+            contacts: Vec::new(),
+        })
+        .unwrap();
     }
-    rec.flush().unwrap();
-    // The process dies: no summary. Cut mid-chunk, as a kill may leave it.
+    // The process dies: no summary, and the file ends wherever the writer's buffer last
+    // went to disk, inside the chunk in progress (its length still u64::MAX).
     std::mem::forget(rec);
-    let bytes = std::fs::read(&path).unwrap();
-    let cut = dir.path().join("cut.mcap");
-    std::fs::write(&cut, &bytes[..bytes.len() * 9 / 10]).unwrap();
-    drop(bytes);
+    let cut = path;
     let size = std::fs::metadata(&cut).unwrap().len() as usize;
 
     let (whole, whole_peak) = peak_during(|| read_joint_states(&cut).unwrap());
@@ -97,7 +103,7 @@ fn a_cut_recording_streams_in_memory_of_a_few_chunks() {
         (len, seen, same)
     });
     println!(
-        "cut file {:.1} MB, {} joint states: peak heap {:.1} MB read whole, {:.2} MB streamed",
+        "killed file {:.1} MB, {} joint states: peak heap {:.1} MB read whole, {:.2} MB streamed",
         size as f64 / 1e6,
         seen,
         whole_peak as f64 / 1e6,
@@ -108,10 +114,11 @@ fn a_cut_recording_streams_in_memory_of_a_few_chunks() {
         (len, seen, same),
         (whole.joint_states.len(), whole.joint_states.len(), seen)
     );
-    // Read whole, every decoded state is in memory at once: more than the file.
+    // Read whole, every decoded state is in memory at once: at least their numbers.
+    let numbers = seen * 6 * n * 8;
     assert!(
-        whole_peak > size,
-        "{whole_peak} bytes for a {size}-byte file"
+        whole_peak > numbers,
+        "{whole_peak} bytes for {numbers} bytes of numbers"
     );
     // Streamed: a chunk being read, a few batches in flight, whatever the file's size.
     assert!(
