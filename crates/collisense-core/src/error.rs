@@ -40,7 +40,7 @@ pub enum ModelError {
         /// Which quantity.
         what: &'static str,
     },
-    /// The placement rotation is not orthonormal.
+    /// The placement rotation is not orthonormal, or is a reflection (determinant -1).
     NotARotation {
         /// Joint index.
         joint: usize,
@@ -96,7 +96,10 @@ impl fmt::Display for ModelError {
                 }
             }
             ModelError::NotARotation { joint } => {
-                write!(f, "joint {joint}: placement rotation is not orthonormal")
+                write!(
+                    f,
+                    "joint {joint}: placement rotation is not a rotation (orthonormal, determinant +1)"
+                )
             }
             ModelError::NonPhysicalMass { joint, mass } => {
                 write!(

@@ -251,10 +251,12 @@ impl<const N: usize> Model<N> {
                     what: "placement",
                 });
             }
+            // Orthonormal and proper: a reflection (det -1) would flip every cross product.
             if (j.placement.rot.transpose() * j.placement.rot - Mat3::identity())
                 .abs()
                 .max()
                 > 1e-9
+                || j.placement.rot.determinant() < 0.0
             {
                 return Err(ModelError::NotARotation { joint: i });
             }
@@ -546,7 +548,16 @@ fn check_inertia(joint: usize, b: &Inertia) -> Result<(), ModelError> {
         });
     }
     let ic = b.i_com();
-    let scale = ic.abs().max().max(f64::MIN_POSITIVE);
+    // `I_c = Ibar - m S(c) S(c)^T` is a difference: its rounding is relative to `Ibar`, not to
+    // `I_c` itself, which is zero for a point mass (it used to fail on rounding noise).
+    let scale = b.ibar.abs().max().max(f64::MIN_POSITIVE);
+    if !ic.iter().all(|x| x.is_finite()) {
+        // A centre of mass so far out that `m |c|^2` overflows.
+        return Err(ModelError::NonFinite {
+            joint,
+            what: "inertia",
+        });
+    }
     if b.mass < 0.0 || (b.mass == 0.0 && (b.ibar.abs().max() > 0.0 || b.h.abs().max() > 0.0)) {
         return Err(ModelError::NonPhysicalMass {
             joint,

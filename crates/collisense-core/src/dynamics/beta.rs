@@ -81,7 +81,7 @@ impl<const N: usize> NumericalBeta<N> {
     }
 
     /// Consumes a sample `dt` after the previous one; `None` on the first sample (no Mdot yet)
-    /// or when `dt` is not positive.
+    /// and, leaving the estimator as it was, when `dt` is not positive or `q` not finite.
     pub fn update<'a>(
         &'a mut self,
         model: &Model<N>,
@@ -93,12 +93,18 @@ impl<const N: usize> NumericalBeta<N> {
         let n = model.dof();
         let zero = JointVector::<N>::zeros();
         let g0 = *model.gravity();
+        // A sample it refuses leaves the estimator as it was: a non-finite q would poison
+        // the next difference, a repeated or backward time would take the wrong previous M.
+        let valid_dt = dt > 0.0 && dt.is_finite();
+        if !q.iter().take(n).all(|x| x.is_finite()) || (self.has_previous && !valid_dt) {
+            return None;
+        }
         let m = *crba(model, ws, q);
         let had = self.has_previous;
         let previous = self.previous;
         self.previous = m;
         self.has_previous = true;
-        if !(had && dt > 0.0 && dt.is_finite()) {
+        if !had {
             return None;
         }
         let bias = newton_euler(model, ws, &g0, q, qd, &zero);
