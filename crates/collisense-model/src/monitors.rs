@@ -247,6 +247,15 @@ impl CalibrationFile {
             m.friction_correction = Some(f.clone());
         }
         match self.thresholds.get(name) {
+            Some(v) if v.iter().any(|x| !(x.is_finite() && *x > 0.0)) => Err(LoadError::new(
+                file,
+                None,
+                "[thresholds]",
+                format!(
+                    "`{}` = {v:?}: thresholds must be finite and > 0",
+                    toml_key(name)
+                ),
+            )),
             Some(v) => {
                 // An energy observer's signal is one number: `calibrate` writes its one
                 // threshold, which stands for every joint.
@@ -401,6 +410,15 @@ impl<const N: usize> Monitor<N> {
         });
         let m = &robot.model;
         let se = |e: SampleError| err(e.to_string());
+        // The motor-side observers' error: the profile's missing B, or else what the observer
+        // says (a bad gain used to be reported as a missing B too).
+        let needs_motor_inertia = |e: SampleError| {
+            if (0..n).any(|i| !(motor_inertia[i] > 0.0)) {
+                err("needs motor_inertia > 0 in the profile".into())
+            } else {
+                se(e)
+            }
+        };
         let core = match c.method {
             Method::MomentumObserver => Core::Momentum(
                 MomentumObserver::new(m, gain, torque)
@@ -422,7 +440,7 @@ impl<const N: usize> Monitor<N> {
             ),
             Method::TotalMomentumObserver => Core::TotalMomentum(
                 TotalMomentumObserver::new(m, gain, motor_inertia)
-                    .map_err(|_| err("needs motor_inertia > 0 in the profile".into()))?
+                    .map_err(needs_motor_inertia)?
                     .with_integration(integration),
             ),
             Method::DirectEstimation => Core::Direct(
@@ -441,7 +459,7 @@ impl<const N: usize> Monitor<N> {
             }
             Method::MotorFrictionObserver => Core::MotorFriction(
                 MotorFrictionObserver::new(m, gain, motor_inertia)
-                    .map_err(|_| err("needs motor_inertia > 0 in the profile".into()))?
+                    .map_err(needs_motor_inertia)?
                     .with_integration(integration),
             ),
         };
@@ -466,15 +484,28 @@ impl<const N: usize> Monitor<N> {
                 }
             }
         };
+        // A threshold that is not a positive number would flag a collision on every sample
+        // (the detector's test is `!(|mu| <= threshold)`).
+        let positive = |v: JointVector<N>, what: &str| match (0..n)
+            .find(|&i| !(v[i].is_finite() && v[i] > 0.0))
+        {
+            Some(i) => Err(err(format!(
+                "`{what}` must be finite and > 0: {} on joint {}",
+                v[i], robot.joint_names[i]
+            ))),
+            None => Ok(v),
+        };
         let thresholds = c
             .thresholds
             .as_ref()
-            .map(|t| resolve(t, "thresholds"))
+            .map(|t| resolve(t, "thresholds").and_then(|v| positive(v, "thresholds")))
             .transpose()?;
         let contact = c
             .contact_thresholds
             .as_ref()
-            .map(|t| resolve(t, "contact_thresholds"))
+            .map(|t| {
+                resolve(t, "contact_thresholds").and_then(|v| positive(v, "contact_thresholds"))
+            })
             .transpose()?;
         if let (Some(hi), Some(lo)) = (&thresholds, &contact) {
             if let Some(i) = (0..n).find(|&i| hi[i] < lo[i]) {

@@ -534,9 +534,18 @@ pub fn robot_from_urdf_str<const N: usize>(
                             format!("<limit> lower {} is above upper {}", lim.lower, lim.upper),
                         ));
                     }
+                    // `lower = upper = 0` is what a <limit> without a range reads as (and
+                    // some exporters write): an unknown range, as zero velocity and effort
+                    // are unknown. Taken literally, every sample 0.5 rad off zero would be
+                    // refused.
+                    let (lower, upper) = if lim.lower == 0.0 && lim.upper == 0.0 {
+                        (f64::NEG_INFINITY, f64::INFINITY)
+                    } else {
+                        (lim.lower, lim.upper)
+                    };
                     Limits {
-                        lower: lim.lower,
-                        upper: lim.upper,
+                        lower,
+                        upper,
                         velocity: unknown_as_inf(lim.velocity),
                         effort: unknown_as_inf(lim.effort),
                     }
@@ -604,6 +613,28 @@ pub fn robot_from_urdf_str<const N: usize>(
                     origin: placement * pose(&j.origin),
                 });
             }
+        }
+    }
+    // Links the walk from the root never reached hang in a loop of joints of their own
+    // (a -> b -> a): they, their joints and their masses would be dropped without a word.
+    if frames.len() != urdf.links.len() {
+        if let Some(l) = urdf
+            .links
+            .iter()
+            .find(|l| !frames.iter().any(|f| f.name == l.name))
+        {
+            let line = positions.links.get(l.name.as_str()).map(|p| p.0);
+            let via = parent_joint
+                .get(l.name.as_str())
+                .map_or(String::new(), |j| {
+                    format!(" (its parent joint '{}' is part of a loop)", j.name)
+                });
+            return Err(LoadError::new(
+                file,
+                line,
+                format!("<link name=\"{}\">", l.name),
+                format!("not connected to the root link '{root}'{via}"),
+            ));
         }
     }
     if joints.is_empty() {

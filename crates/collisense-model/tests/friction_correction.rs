@@ -7,7 +7,7 @@ use std::path::Path;
 
 use collisense_core::{JointState, JointVector, Workspace, dynamics};
 use collisense_model::Robot;
-use collisense_model::monitors::{Monitor, MonitorsFile};
+use collisense_model::monitors::{CalibrationFile, Monitor, MonitorsFile};
 
 const N: usize = 2;
 
@@ -198,4 +198,73 @@ fn contact_thresholds_may_not_exceed_the_collision_thresholds() {
             .contains("`contact_thresholds` must not exceed `thresholds`: 2.5 > 2 on joint"),
         "{e}"
     );
+}
+
+/// A threshold that is not a positive number flags a collision on every sample (the
+/// detector's test is `!(|mu| <= threshold)`): negative, zero, NaN and negative fractions
+/// are refused, in a monitors file and in a calibration file alike.
+#[test]
+fn thresholds_must_be_positive_numbers() {
+    let r = robot();
+    let build = |t: &str| {
+        let text = format!("[[monitor]]\nname = \"m\"\nmethod = \"momentum_observer\"\n{t}\n");
+        let f = MonitorsFile::from_str_named(&text, "inline").unwrap_or_else(|e| panic!("{e}"));
+        Monitor::<N>::new(&r, &f.monitor[0], "inline", 0).map(|_| ())
+    };
+    build("thresholds = [1.0, 2.0]").unwrap_or_else(|e| panic!("{e}"));
+    for (t, needle) in [
+        (
+            "thresholds = -1.0",
+            "`thresholds` must be finite and > 0: -1",
+        ),
+        (
+            "thresholds = [1.0, 0.0]",
+            "`thresholds` must be finite and > 0: 0",
+        ),
+        ("thresholds = nan", "`thresholds` must be finite"),
+        (
+            "thresholds = { fraction_of_torque_limit = -0.05 }",
+            "`thresholds` must be finite and > 0",
+        ),
+        (
+            "thresholds = [1.0, 2.0]\ncontact_thresholds = [-0.5, 1.0]",
+            "`contact_thresholds` must be finite and > 0",
+        ),
+    ] {
+        let e = build(t).expect_err(t);
+        assert!(e.message.contains(needle), "{t}: {e}");
+    }
+    let cal = CalibrationFile::from_str_named("[thresholds]\nm = [1.0, nan]\n", "cal.toml")
+        .unwrap_or_else(|e| panic!("{e}"));
+    let text = "[[monitor]]\nname = \"m\"\nmethod = \"momentum_observer\"\n";
+    let mut f = MonitorsFile::from_str_named(text, "inline").unwrap_or_else(|e| panic!("{e}"));
+    let e = cal
+        .apply("m", &mut f.monitor[0], 2, "cal.toml")
+        .expect_err("a NaN threshold");
+    let s = e.to_string();
+    assert!(
+        s.contains("cal.toml") && s.contains("must be finite and > 0"),
+        "{s}"
+    );
+}
+
+/// The motor-side observers report a bad gain as a bad gain; only a profile without the
+/// motor inertia B is reported as one.
+#[test]
+fn a_bad_gain_is_not_reported_as_a_missing_motor_inertia() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/robots");
+    let text = "[[monitor]]\nmethod = \"total_momentum_observer\"\ngain = -1.0\n";
+    let f = MonitorsFile::from_str_named(text, "inline").unwrap_or_else(|e| panic!("{e}"));
+    let lwr = Robot::<7>::from_urdf(dir.join("lwr4.urdf"), Some(&dir.join("lwr4.profile.toml")))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let e = Monitor::<7>::new(&lwr, &f.monitor[0], "inline", 0)
+        .map(|_| ())
+        .expect_err("a negative gain");
+    assert!(!e.message.contains("motor_inertia"), "{e}");
+    assert!(e.message.contains("gain"), "{e}");
+    // Without B in the profile (the planar arm's has none), that is what it says.
+    let e = Monitor::<N>::new(&robot(), &f.monitor[0], "inline", 0)
+        .map(|_| ())
+        .expect_err("no motor inertia");
+    assert!(e.message.contains("needs motor_inertia > 0"), "{e}");
 }

@@ -401,3 +401,84 @@ fn an_empty_inertial_is_no_inertial() {
     ));
     assert!(err(&text).contains("missing <inertial>"));
 }
+
+/// Links in a loop of their own, away from the root (`a -> b -> a`), used to be dropped with
+/// their joints and masses: the walk from the root never reached them. They are an error
+/// naming a link of the loop.
+#[test]
+fn links_not_connected_to_the_root_are_an_error() {
+    let text = robot(&format!(
+        "{}{}{}{}{}",
+        link("l1"),
+        link("a"),
+        link("b"),
+        joint("j1", "revolute", "base", "l1", "0 0 1"),
+        joint("ja", "revolute", "a", "b", "0 0 1"),
+    ));
+    let text = text.replace(
+        "</robot>",
+        r#"<joint name="jb" type="fixed"><parent link="b"/><child link="a"/></joint></robot>"#,
+    );
+    let s = err(&text);
+    assert!(s.contains("not connected to the root link 'base'"), "{s}");
+    assert!(s.contains("part of a loop"), "{s}");
+}
+
+/// A `<limit>` without `lower` and `upper` reads as 0 and 0 (and some exporters write
+/// that): an unknown range, like zero velocity and effort, not a joint locked at zero whose
+/// every sample beyond 0.5 rad would be refused.
+#[test]
+fn a_limit_without_a_range_is_no_range() {
+    let text = robot(&format!(
+        "{}{}",
+        link("l1"),
+        r#"<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/><limit effort="87" velocity="2"/></joint>"#
+    ));
+    let r = load(&text).unwrap_or_else(|e| panic!("{e}"));
+    let l = r.model.limits(0);
+    assert_eq!((l.lower, l.upper), (f64::NEG_INFINITY, f64::INFINITY));
+    assert_eq!((l.velocity, l.effort), (2.0, 87.0));
+}
+
+/// A rigid profile's motor inertia B reaches the model as armature, `(M(q) + B) qdd + ...`,
+/// as the simulator's rigid model has it: replaying a rigid geared robot's recording used
+/// to run its monitors on a model without it. A flexible profile's B stays motor-side.
+#[test]
+fn a_rigid_profiles_motor_inertia_is_the_models_armature() {
+    let text = robot(&format!(
+        "{}{}{}{}",
+        link("l1"),
+        link("l2"),
+        joint("j1", "revolute", "base", "l1", "0 0 1"),
+        joint("j2", "revolute", "l1", "l2", "0 1 0")
+    ));
+    let with = |stiffness: f64| {
+        let mut r = load(&text).unwrap();
+        let p = profile(&format!(
+            "[defaults]\nstiffness = {stiffness:?}\nmotor_inertia = 2.0\n[joints.j2]\nmotor_inertia = 0.5\n"
+        ))
+        .unwrap_or_else(|e| panic!("{e}"));
+        r.apply_profile(p, "p.toml")
+            .unwrap_or_else(|e| panic!("{e}"));
+        r
+    };
+    let rigid = with(0.0);
+    assert_eq!(
+        (rigid.model.armature(0), rigid.model.armature(1)),
+        (2.0, 0.5)
+    );
+    let bare = load(&text).unwrap();
+    let mut ws = collisense_core::Workspace::<8>::new();
+    let q = collisense_core::JointVector::<8>::from_fn(|i, _| if i < 2 { 0.3 } else { 0.0 });
+    let m0 = *collisense_core::dynamics::crba(&bare.model, &mut ws, &q);
+    let m1 = *collisense_core::dynamics::crba(&rigid.model, &mut ws, &q);
+    assert!(
+        (m1[(0, 0)] - m0[(0, 0)] - 2.0).abs() < 1e-12
+            && (m1[(1, 1)] - m0[(1, 1)] - 0.5).abs() < 1e-12
+    );
+    let flexible = with(1000.0);
+    assert_eq!(
+        (flexible.model.armature(0), flexible.model.armature(1)),
+        (0.0, 0.0)
+    );
+}
