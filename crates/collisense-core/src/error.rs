@@ -67,12 +67,40 @@ pub enum ModelError {
         /// Joint index.
         joint: usize,
     },
+    /// A joint index past the model's joints (a builder such as [`crate::Model::with_inertia`]).
+    NoSuchJoint {
+        /// Joint index asked for.
+        joint: usize,
+        /// The model's joints.
+        dof: usize,
+    },
+    /// Armatures of the wrong count ([`crate::Model::with_armature`] takes one per joint).
+    ArmatureCount {
+        /// Values given.
+        count: usize,
+        /// The model's joints.
+        dof: usize,
+    },
+    /// A negative armature (reflected motor inertia).
+    NegativeArmature {
+        /// Joint index.
+        joint: usize,
+    },
 }
 
 impl fmt::Display for ModelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
             ModelError::Empty => write!(f, "the model has no movable joint"),
+            ModelError::NoSuchJoint { joint, dof } => {
+                write!(f, "no joint {joint}: the model has joints 0..{dof}")
+            }
+            ModelError::ArmatureCount { count, dof } => {
+                write!(f, "{count} armatures for the model's {dof} joints")
+            }
+            ModelError::NegativeArmature { joint } => {
+                write!(f, "joint {joint}: armature must be >= 0")
+            }
             ModelError::TooManyJoints { count, capacity } => {
                 write!(
                     f,

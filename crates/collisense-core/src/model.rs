@@ -488,9 +488,9 @@ impl<const N: usize> Model<N> {
     /// A copy of the model with body `i`'s inertia replaced (for payload or model-error studies).
     pub fn with_inertia(&self, i: usize, inertia: Inertia) -> Result<Self, ModelError> {
         if i >= self.n {
-            return Err(ModelError::TooManyJoints {
-                count: i + 1,
-                capacity: self.n,
+            return Err(ModelError::NoSuchJoint {
+                joint: i,
+                dof: self.n,
             });
         }
         check_inertia(i, &inertia)?;
@@ -510,14 +510,22 @@ impl<const N: usize> Model<N> {
     /// A copy of the model with joint armatures `b` (>= 0): the rigid-robot model of a
     /// geared arm, `(M(q) + diag(b)) qdd + C qd + g = tau` (the stiff limit of (13)-(15)).
     pub fn with_armature(&self, b: &[f64]) -> Result<Self, ModelError> {
+        if b.len() != self.n {
+            return Err(ModelError::ArmatureCount {
+                count: b.len(),
+                dof: self.n,
+            });
+        }
         let mut m = self.clone();
-        for i in 0..self.n {
-            let x = b.get(i).copied().unwrap_or(0.0);
-            if !(x.is_finite() && x >= 0.0) {
+        for (i, &x) in b.iter().enumerate() {
+            if !x.is_finite() {
                 return Err(ModelError::NonFinite {
                     joint: i,
                     what: "armature",
                 });
+            }
+            if x < 0.0 {
+                return Err(ModelError::NegativeArmature { joint: i });
             }
             m.armature[i] = x;
         }

@@ -116,3 +116,22 @@ fn numerical_beta_skips_what_it_refuses() {
     assert!(a.iter().all(|x| x.is_finite()));
     assert_eq!(a, b);
 }
+
+/// The builders say what is wrong: a joint past the model (it used to read as too many
+/// joints for the capacity), a negative armature (it used to read as not finite), and
+/// armatures of the wrong count (a short list used to pad with zeros).
+#[test]
+fn the_builders_name_what_is_wrong() {
+    let b = Inertia::from_com(1.0, Vec3::new(0.1, 0.0, 0.0), Mat3::identity() * 0.01);
+    let m = model(b, offset()).unwrap();
+    let e = m.with_inertia(2, b).unwrap_err();
+    assert_eq!(e, ModelError::NoSuchJoint { joint: 2, dof: 2 });
+    assert_eq!(e.to_string(), "no joint 2: the model has joints 0..2");
+    let e = m.with_armature(&[1.0, -0.5]).unwrap_err();
+    assert_eq!(e.to_string(), "joint 1: armature must be >= 0");
+    let e = m.with_armature(&[1.0]).unwrap_err();
+    assert_eq!(e.to_string(), "1 armatures for the model's 2 joints");
+    let e = m.with_armature(&[1.0, f64::NAN]).unwrap_err();
+    assert!(matches!(e, ModelError::NonFinite { joint: 1, .. }), "{e:?}");
+    assert_eq!(m.with_armature(&[1.0, 0.5]).unwrap().armature(1), 0.5);
+}
