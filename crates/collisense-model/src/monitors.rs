@@ -385,7 +385,33 @@ impl<const N: usize> Monitor<N> {
         let n = robot.model.dof();
         let el = format!("[[monitor]] #{}", index + 1);
         let err = |m: String| LoadError::new(file, None, &el, m);
-        let gain: JointVector<N> = c.gain.resolve(n, "gain").map_err(err)?;
+        // A scalar method (an energy observer) has one gain and a threshold on its power-like
+        // signal: a per-joint list or a fraction of a torque limit would be dropped or
+        // meaningless.
+        if c.method.is_scalar() {
+            if let PerJoint::List(v) = &c.gain {
+                if v.len() != 1 {
+                    return Err(err(format!(
+                        "`gain` of an energy observer is one number, not {} entries",
+                        v.len()
+                    )));
+                }
+            }
+            for (key, t) in [
+                ("thresholds", &c.thresholds),
+                ("contact_thresholds", &c.contact_thresholds),
+            ] {
+                if let Some(ThresholdSpec::Fraction { .. }) = t {
+                    return Err(err(format!(
+                        "`{key}` of an energy observer is a power [W], not a fraction of a torque limit"
+                    )));
+                }
+            }
+        }
+        let gain: JointVector<N> = match (&c.gain, c.method.is_scalar()) {
+            (PerJoint::List(v), true) => JointVector::from_element(v[0]),
+            (g, _) => g.resolve(n, "gain").map_err(err)?,
+        };
         let torque = match c.torque.as_str() {
             "motor" => TorqueSource::Motor,
             "joint" => TorqueSource::Joint,

@@ -33,7 +33,7 @@ const VECTOR_ATTRIBUTES: [(&str, &str); 5] = [
 ];
 
 /// Attributes that hold one number, by element, and whether it must be >= 0.
-const NUMBER_ATTRIBUTES: [(&str, &str, bool); 15] = [
+const NUMBER_ATTRIBUTES: [(&str, &str, bool); 16] = [
     // Its sign is checked with the inertia, naming the link.
     ("mass", "value", false),
     ("inertia", "ixx", false),
@@ -50,6 +50,7 @@ const NUMBER_ATTRIBUTES: [(&str, &str, bool); 15] = [
     ("cylinder", "length", true),
     ("sphere", "radius", true),
     ("capsule", "radius", true),
+    ("capsule", "length", true),
 ];
 
 /// Checks every element's numbers where urdf-rs would read them loosely: its vector reader
@@ -99,6 +100,10 @@ fn check_attributes(doc: &roxmltree::Document, file: &str) -> Result<(), LoadErr
                     v,
                     "expected three finite numbers (in m and rad, no units)",
                 ));
+            }
+            // A box's size is its extents (a mesh's scale may be negative: a mirror).
+            if tag == "box" && numbers.iter().any(|x| x.is_some_and(|x| x < 0.0)) {
+                return Err(at(attr, v, "must be >= 0"));
             }
         }
         for (_, attr, nonneg) in NUMBER_ATTRIBUTES.iter().filter(|(t, _, _)| *t == tag) {

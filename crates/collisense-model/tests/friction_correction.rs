@@ -268,3 +268,22 @@ fn a_bad_gain_is_not_reported_as_a_missing_motor_inertia() {
         .expect_err("no motor inertia");
     assert!(e.message.contains("needs motor_inertia > 0"), "{e}");
 }
+
+/// An energy observer has one gain and a threshold in W: a list of gains (all but the first
+/// used to be dropped) and a fraction of a torque limit are refused; a one-entry list is
+/// that one number.
+#[test]
+fn an_energy_observer_takes_one_gain_and_a_power_threshold() {
+    let r = robot();
+    let build = |extra: &str| {
+        let text = format!("[[monitor]]\nname = \"e\"\nmethod = \"energy_observer\"\n{extra}\n");
+        let f = MonitorsFile::from_str_named(&text, "inline").unwrap_or_else(|e| panic!("{e}"));
+        Monitor::<N>::new(&r, &f.monitor[0], "inline", 0).map(|_| ())
+    };
+    build("gain = [25.0]\nthresholds = 0.5").unwrap_or_else(|e| panic!("{e}"));
+    build("gain = 25.0\nthresholds = 0.5").unwrap_or_else(|e| panic!("{e}"));
+    let e = build("gain = [25.0, 50.0]").expect_err("two gains");
+    assert!(e.message.contains("one number, not 2 entries"), "{e}");
+    let e = build("thresholds = { fraction_of_torque_limit = 0.05 }").expect_err("a fraction");
+    assert!(e.message.contains("a power [W]"), "{e}");
+}

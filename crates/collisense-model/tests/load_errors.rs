@@ -372,6 +372,23 @@ fn loosely_written_numbers_and_xacro_are_refused_at_their_line() {
         "<link name=\"l1\">{INERTIAL}<collision><geometry><sphere radius=\"-0.1\"/></geometry></collision></link>{good}"
     ));
     assert!(err(&sphere).contains("<sphere radius=\"-0.1\">: must be >= 0"));
+    // A capsule's length and a box's size are extents too (they used to pass unchecked).
+    for (shape, needle) in [
+        (
+            "<capsule radius=\"0.1\" length=\"nan\"/>",
+            "<capsule length=\"nan\">",
+        ),
+        (
+            "<box size=\"0.1 -0.2 0.1\"/>",
+            "<box size=\"0.1 -0.2 0.1\">: must be >= 0",
+        ),
+    ] {
+        let text = robot(&format!(
+            "<link name=\"l1\">{INERTIAL}<collision><geometry>{shape}</geometry></collision></link>{good}"
+        ));
+        let s = err(&text);
+        assert!(s.contains(needle), "{shape}: {s}");
+    }
     let xacro = "<robot name=\"t\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\">\n<link name=\"base\"/>\n<xacro:arm parent=\"base\"/>\n</robot>";
     let s = err(xacro);
     assert!(
