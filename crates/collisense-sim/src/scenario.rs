@@ -535,6 +535,8 @@ pub struct Runner<const N: usize> {
     pub robot: Robot<N>,
     /// The model the monitors use (with the payload model error when that effect is on).
     pub monitor_robot: Robot<N>,
+    /// The model the monitors use outside the effects window: the robot and its tool.
+    nominal_robot: Robot<N>,
     /// The simulator.
     pub sim: Simulator<N>,
     /// Monitors.
@@ -766,6 +768,9 @@ impl<const N: usize> Runner<N> {
                 .with_armature(&b)
                 .map_err(|e| err(file, "robot", e.to_string()))?
         };
+        // Outside the effects window the monitors have the ideal model of what they know: the
+        // robot and its tool, not the payload (it used to be the true model, payload included).
+        let nominal_robot = monitor_robot.clone();
         if effects.payload_model_error {
             let last = n - 1;
             let b = *monitor_robot.model.inertia(last);
@@ -1013,6 +1018,31 @@ impl<const N: usize> Runner<N> {
             if w[1].is_nan() {
                 return Err(err(file, "[effects] window", "must not be nan".into()));
             }
+            if !(w[1] > w[0]) {
+                // An empty window: the effects would never act.
+                return Err(err(
+                    file,
+                    "[effects] window",
+                    format!("[{}, {}]: the end must be after the start", w[0], w[1]),
+                ));
+            }
+        }
+        // A Cartesian path is only followed by the Cartesian controller, which follows
+        // nothing else: either without the other would silently hold q0.
+        let cartesian_path = t.kind == "cartesian";
+        let cartesian_controller = c.kind == "cartesian_impedance";
+        if (cartesian_path && !cartesian_controller)
+            || (cartesian_controller && !cartesian_path && t.kind != "hold")
+        {
+            return Err(err(
+                file,
+                "[trajectory] kind",
+                format!(
+                    "\"{}\" with controller \"{}\": a cartesian trajectory needs \
+                     cartesian_impedance, which follows only a cartesian one (or a hold)",
+                    t.kind, c.kind
+                ),
+            ));
         }
         let trajectory: Box<dyn Trajectory<N>> = match t.kind.as_str() {
             "hold" | "cartesian" => Box::new(Quintic {
@@ -1390,6 +1420,7 @@ impl<const N: usize> Runner<N> {
         Ok(Runner {
             robot,
             monitor_robot,
+            nominal_robot,
             sim,
             monitors,
             sample_period: ts,
@@ -1582,8 +1613,8 @@ impl<const N: usize> Runner<N> {
                 ExternalTorque::<N>::tau_ext(&mut self.env, &self.sim.model, &mut self.ws, t, &x);
             let contacts = self.env.world.contacts.clone();
             let desired = self.trajectory.sample(t);
-            // Controller on the measured state; outside the effects window the ideal chain
-            // (and the true model, and the nominal link friction) are used.
+            // Controller on the measured state; outside the effects window the ideal chain,
+            // the monitors' nominal model and the nominal link friction are used.
             let inside = in_window(self.window, t);
             // The nonideal chain samples every time (its delays and filters run on); the ideal
             // one, stateless, only when it is used.
@@ -1619,7 +1650,7 @@ impl<const N: usize> Runner<N> {
             let monitor_robot = if inside {
                 &self.monitor_robot
             } else {
-                &self.robot
+                &self.nominal_robot
             };
             let mut fire = None;
             for (i, m) in self.monitors.iter_mut().enumerate() {

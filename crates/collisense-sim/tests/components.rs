@@ -1743,6 +1743,27 @@ fn scenario_errors_name_the_offending_key() {
             "[trajectory] points",
             "must be finite",
         ),
+        // An empty effects window, and trajectories the controller would not follow.
+        (
+            format!("{base}{ctl}[effects]\nall = true\nwindow = [2.0, 2.0]\n"),
+            "[effects] window",
+            "the end must be after the start",
+        ),
+        (
+            format!(
+                "{base}{ctl}[trajectory]\nkind = \"cartesian\"\npoints = [[0.1, 0.6, 0.1, 0.0, 0.0]]\n"
+            ),
+            "[trajectory] kind",
+            "needs cartesian_impedance",
+        ),
+        (
+            format!(
+                "{base}[controller]\nkind = \"cartesian_impedance\"\nlink = \"lwr_flange\"\n\
+                 [trajectory]\nkind = \"sinusoid\"\namplitude = [0.2]\nomega = [3.0]\n"
+            ),
+            "[trajectory] kind",
+            "follows only a cartesian one",
+        ),
         // The rigid law on elastic joints (the LWR's profile is flexible).
         (
             format!("{base}[controller]\nkind = \"computed_torque\"\n"),
@@ -2094,4 +2115,35 @@ fn a_quintic_of_no_duration_is_a_step() {
     assert_eq!(q.sample(0.5), (v([0.0; N]), zero, zero));
     assert_eq!(q.sample(1.0), (v([1.0; N]), zero, zero));
     assert_eq!(q.sample(2.0), (v([1.0; N]), zero, zero));
+}
+
+/// Outside the effects window the monitors have the model they know, the robot without the
+/// payload: the unknown payload is an external torque there as inside (it used to be in the
+/// monitors' model outside the window, and vanish from their residual).
+#[test]
+fn the_payload_is_unknown_to_the_monitors_outside_the_window_too() {
+    let mut r = runner(
+        "duration = 3.0\nq0 = [0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0]\n\
+         [controller]\nkind = \"pd_gravity\"\n\
+         [effects]\nwindow = [1.0, 2.0]\n\
+         [payload]\nlink = \"lwr_flange\"\nmass = 2.0\ncom = [0.0, 0.0, 0.03]\n\
+         [[monitor]]\nname = \"m\"\nmethod = \"momentum_observer\"\ngain = 50.0\n",
+    );
+    let samples = r.collect();
+    let mu = |t: f64| {
+        let s = samples
+            .iter()
+            .find(|s| s.measured.t >= t)
+            .expect("a sample at that time");
+        s.outputs[0].mu
+    };
+    for t in [0.9, 1.9, 2.9] {
+        let mu = mu(t);
+        println!("t = {t} s: max |mu_i| = {:.3} N m", mu.amax());
+        // The payload's weight on the shoulder at this pose: about 2 kg x 9.81 x 0.5 m.
+        assert!(
+            mu.amax() > 5.0,
+            "the payload is in the monitors' model at {t} s"
+        );
+    }
 }
