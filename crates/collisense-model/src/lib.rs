@@ -54,6 +54,10 @@ pub struct Robot<const N: usize> {
     pub collisions: Vec<CollisionShape>,
     /// Mass carried by the fixed base (not part of the dynamics).
     pub base_inertia: Inertia,
+    /// Each movable joint's URDF `<dynamics friction damping>` as link-side Coulomb and
+    /// viscous friction (zero without one), model order. The friction of
+    /// [`Robot::profile_or_rigid`] when no profile is loaded; a profile's friction replaces it.
+    pub urdf_friction: Vec<Friction>,
     /// The robot profile, if one was loaded.
     pub profile: Option<Profile>,
 }
@@ -87,6 +91,14 @@ impl<const N: usize> Robot<N> {
                 "",
                 "profile does not match the robot's joints",
             ));
+        }
+        // A torque limit the profile leaves unknown (0) is the URDF's effort limit, if any.
+        let mut profile = profile;
+        for (i, j) in profile.joints.iter_mut().enumerate() {
+            let effort = self.model.limits(i).effort;
+            if j.torque_limit == 0.0 && effort.is_finite() {
+                j.torque_limit = effort;
+            }
         }
         if let Some(g) = profile.gravity {
             self.model = self
@@ -161,10 +173,22 @@ impl<const N: usize> Robot<N> {
         out
     }
 
-    /// The profile, or a rigid one with zero parameters when none was loaded.
+    /// The profile, or when none was loaded a rigid one from what the URDF says: each joint's
+    /// effort limit as its `torque_limit` and its `<dynamics>` as link-side friction
+    /// ([`Robot::urdf_friction`]); everything else zero.
     pub fn profile_or_rigid(&self) -> Profile {
-        self.profile
-            .clone()
-            .unwrap_or_else(|| Profile::rigid(self.model.dof()))
+        self.profile.clone().unwrap_or_else(|| {
+            let mut p = Profile::rigid(self.model.dof());
+            for (i, j) in p.joints.iter_mut().enumerate() {
+                let effort = self.model.limits(i).effort;
+                if effort.is_finite() {
+                    j.torque_limit = effort;
+                }
+                if let Some(f) = self.urdf_friction.get(i) {
+                    j.link_friction = *f;
+                }
+            }
+            p
+        })
     }
 }

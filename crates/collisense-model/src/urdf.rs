@@ -11,7 +11,7 @@ use nalgebra::SymmetricEigen;
 
 use crate::error::LoadError;
 use crate::geometry::{CollisionShape, Shape};
-use crate::{LinkFrame, Robot};
+use crate::{Friction, LinkFrame, Robot};
 
 /// Where each element sits in the file (urdf-rs carries no positions).
 struct Positions<'a> {
@@ -33,7 +33,7 @@ const VECTOR_ATTRIBUTES: [(&str, &str); 5] = [
 ];
 
 /// Attributes that hold one number, by element, and whether it must be >= 0.
-const NUMBER_ATTRIBUTES: [(&str, &str, bool); 16] = [
+const NUMBER_ATTRIBUTES: [(&str, &str, bool); 18] = [
     // Its sign is checked with the inertia, naming the link.
     ("mass", "value", false),
     ("inertia", "ixx", false),
@@ -51,6 +51,8 @@ const NUMBER_ATTRIBUTES: [(&str, &str, bool); 16] = [
     ("sphere", "radius", true),
     ("capsule", "radius", true),
     ("capsule", "length", true),
+    ("dynamics", "damping", true),
+    ("dynamics", "friction", true),
 ];
 
 /// Checks every element's numbers where urdf-rs would read them loosely: its vector reader
@@ -88,6 +90,21 @@ fn check_attributes(doc: &roxmltree::Document, file: &str) -> Result<(), LoadErr
                     "unexpanded xacro expression: run `xacro` on the file first",
                 ));
             }
+        }
+        // The URDF spec requires a joint limit's `velocity` (and `effort`); urdf-rs reports a
+        // missing one without a line. Zero is how a file says "unknown".
+        if tag == "limit"
+            && node
+                .parent_element()
+                .is_some_and(|p| p.has_tag_name("joint"))
+            && node.attribute("velocity").is_none()
+        {
+            return Err(LoadError::new(
+                file,
+                Some(pos_line(doc, node)),
+                "<limit>",
+                "missing `velocity` (the URDF spec requires it; write velocity=\"0\" if unknown)",
+            ));
         }
         for (_, attr) in VECTOR_ATTRIBUTES.iter().filter(|(t, _)| *t == tag) {
             let Some(v) = node.attribute(*attr) else {
@@ -479,6 +496,7 @@ pub fn robot_from_urdf_str<const N: usize>(
     let mut frames = Vec::new();
     let mut joints: Vec<Joint> = Vec::new();
     let mut joint_names = Vec::new();
+    let mut joint_friction = Vec::new();
     let mut joint_lines = Vec::new();
     let mut body_links = Vec::new();
     let mut body_mass_known: Vec<bool> = Vec::new();
@@ -578,6 +596,13 @@ pub fn robot_from_urdf_str<const N: usize>(
                     limits,
                 });
                 joint_names.push(j.name.clone());
+                joint_friction.push(j.dynamics.as_ref().map_or_else(Friction::default, |d| {
+                    Friction {
+                        coulomb: d.friction,
+                        viscous: d.damping,
+                        ..Friction::default()
+                    }
+                }));
                 joint_lines.push(jline);
                 body_links.push(j.child.link.clone());
                 body_mass_known.push(false);
@@ -692,6 +717,7 @@ pub fn robot_from_urdf_str<const N: usize>(
         links: frames,
         collisions,
         base_inertia,
+        urdf_friction: joint_friction,
         profile: None,
     })
 }

@@ -499,3 +499,57 @@ fn a_rigid_profiles_motor_inertia_is_the_models_armature() {
         (0.0, 0.0)
     );
 }
+
+/// urdf-rs refuses a joint `<limit>` without `velocity` (the URDF spec requires it) with no
+/// line; the loader names the element and its line.
+#[test]
+fn a_limit_without_velocity_is_named_at_its_line() {
+    let j = r#"<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+<limit lower="-1" upper="1" effort="10"/></joint>"#;
+    let text = robot(&format!("{}{}", link("l1"), j));
+    let e = load(&text).expect_err("must fail");
+    assert_eq!(e.line, Some(4), "{e}");
+    assert!(e.to_string().contains("<limit>") && e.to_string().contains("missing `velocity`"));
+}
+
+/// Without a profile, what the URDF says is not lost: the effort limit is the torque limit
+/// (so thresholds can be a fraction of it) and `<dynamics>` is the link-side friction. A
+/// profile's friction replaces `<dynamics>`, and a torque limit it leaves unknown is the
+/// effort limit.
+#[test]
+fn without_a_profile_the_urdf_gives_torque_limits_and_friction() {
+    let j1 = r#"<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="40" velocity="2"/><dynamics damping="0.1" friction="0.3"/></joint>"#;
+    let j2 = r#"<joint name="j2" type="continuous"><parent link="l1"/><child link="l2"/><axis xyz="0 1 0"/></joint>"#;
+    let text = robot(&format!("{}{}{}{}", link("l1"), link("l2"), j1, j2));
+    let mut r = load(&text).expect("loads");
+    let p = r.profile_or_rigid();
+    assert_eq!(p.joints[0].torque_limit, 40.0);
+    assert_eq!(p.joints[0].link_friction.coulomb, 0.3);
+    assert_eq!(p.joints[0].link_friction.viscous, 0.1);
+    assert_eq!(p.joints[1].torque_limit, 0.0, "no effort limit: unknown");
+    assert_eq!(p.joints[1].link_friction.coulomb, 0.0);
+    let prof = Profile::from_str_named(
+        "[defaults]\ngear_ratio = 1.0\n[joints.j2]\ntorque_limit = 5.0\n",
+        "p.toml",
+        &r.joint_names,
+    )
+    .expect("profile");
+    r.apply_profile(prof, "p.toml").expect("applies");
+    let p = r.profile_or_rigid();
+    assert_eq!(
+        p.joints[0].torque_limit, 40.0,
+        "unknown in the profile: the URDF's"
+    );
+    assert_eq!(p.joints[1].torque_limit, 5.0);
+    assert_eq!(
+        p.joints[0].link_friction.coulomb, 0.0,
+        "the profile's friction"
+    );
+
+    let bad = text.replace(r#"friction="0.3""#, r#"friction="-0.3""#);
+    let s = err(&bad);
+    assert!(
+        s.contains(r#"<dynamics friction="-0.3">"#) && s.contains(">= 0"),
+        "{s}"
+    );
+}
