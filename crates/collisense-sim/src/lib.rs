@@ -19,4 +19,4 @@ pub use load::PointForce;
 pub use robot::{JointParams, SimState, Simulator};
 pub use scenario::{RunSample, Runner, Scenario, Truth};
 pub use sensors::{Effects, SensorChain};
-pub use trajectory::{Quintic, Sinusoid, Trajectory, Waypoints};
+pub use trajectory::{Quintic, Sinusoid, Trajectory, Waypoints, WaypointsError};

@@ -104,12 +104,82 @@ pub struct Waypoints<const N: usize> {
     pub blend: f64,
 }
 
+/// What is wrong with a waypoint list ([`Waypoints::new`]).
+#[derive(Clone, Debug, PartialEq)]
+pub enum WaypointsError {
+    /// No point at all: there is nothing to hold.
+    Empty,
+    /// Point `index` has a time or position that is nan or infinite.
+    NotFinite {
+        /// Index of the point.
+        index: usize,
+    },
+    /// Point `index` is not later than the one before.
+    TimesNotIncreasing {
+        /// Index of the point.
+        index: usize,
+    },
+    /// The blend time is negative, not finite, or longer than the shortest segment.
+    Blend {
+        /// The shortest segment \[s\].
+        shortest: f64,
+    },
+}
+
+impl core::fmt::Display for WaypointsError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            WaypointsError::Empty => write!(f, "no waypoint"),
+            WaypointsError::NotFinite { index } => {
+                write!(f, "waypoint {index}: time and position must be finite")
+            }
+            WaypointsError::TimesNotIncreasing { index } => {
+                write!(f, "waypoint {index}: times must increase")
+            }
+            WaypointsError::Blend { shortest } => {
+                write!(
+                    f,
+                    "must be >= 0 and at most the shortest segment ({shortest} s)"
+                )
+            }
+        }
+    }
+}
+
+impl std::error::Error for WaypointsError {}
+
 /// `S(u) = int_0^u s`, for the quintic step `s`: `2.5u^4 - 3u^5 + u^6` (`S(1) = 1/2`).
 fn quintic_step_integral(u: f64) -> f64 {
     u * u * u * u * (2.5 - 3.0 * u + u * u)
 }
 
 impl<const N: usize> Waypoints<N> {
+    /// A checked waypoint list: at least one point, finite, times strictly increasing, and
+    /// `0 <= blend <=` the shortest segment (the fields are public; a list built by hand that
+    /// breaks these is sampled as best it can, an empty one as `q = 0`).
+    pub fn new(points: Vec<(f64, JointVector<N>)>, blend: f64) -> Result<Self, WaypointsError> {
+        if points.is_empty() {
+            return Err(WaypointsError::Empty);
+        }
+        if let Some(index) = points
+            .iter()
+            .position(|(t, q)| !(t.is_finite() && q.iter().all(|x| x.is_finite())))
+        {
+            return Err(WaypointsError::NotFinite { index });
+        }
+        if let Some(k) = points.windows(2).position(|w| !(w[1].0 > w[0].0)) {
+            return Err(WaypointsError::TimesNotIncreasing { index: k + 1 });
+        }
+        let shortest = points
+            .windows(2)
+            .map(|w| w[1].0 - w[0].0)
+            .fold(f64::INFINITY, f64::min);
+        if !(blend >= 0.0 && blend <= shortest) {
+            return Err(WaypointsError::Blend { shortest });
+        }
+        Ok(Waypoints { points, blend })
+    }
+
     /// The velocity of the straight segment that starts at point `k` (zero before the first
     /// and after the last).
     fn segment_velocity(&self, k: isize) -> JointVector<N> {
