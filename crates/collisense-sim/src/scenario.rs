@@ -19,7 +19,7 @@ use crate::controller::{
 use crate::friction::FrictionModel;
 use crate::robot::{ExternalTorque, JointParams, SimState, Simulator};
 use crate::sensors::{Effects, SensorChain};
-use crate::trajectory::{Quintic, Sinusoid, Trajectory, Waypoints};
+use crate::trajectory::{Quintic, Sinusoid, Trajectory, Waypoints, WaypointsError};
 
 /// `[controller]`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
@@ -126,7 +126,10 @@ impl Default for TrajectorySpec {
 }
 
 /// `[effects]`: `all = true` and/or single effects by name (Sec. VII-B); unknown names are
-/// refused by [`Scenario::effects`].
+/// refused by [`Scenario::effects`]. `all` switches on what the robot's profile defines; an
+/// effect named on its own that would change nothing (a zero profile parameter, a tau_J effect
+/// on a rigid robot, a delay under half a sample: [`crate::Effects::inert`]) is refused by
+/// [`Runner::new`].
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 pub struct EffectsSpec {
     /// Every effect.
@@ -1103,28 +1106,20 @@ impl<const N: usize> Runner<N> {
                     finite(file, "[trajectory] points", &p[..1])?;
                     points.push((p[0], vector::<N>(&p[1..], n, file, "[trajectory] points")?));
                 }
-                if points.windows(2).any(|w| !(w[1].0 > w[0].0)) {
-                    return Err(err(
+                // The list starts with q0 at t = 0: its point k is the file's k-th (from 1).
+                let w = Waypoints::new(points, t.blend).map_err(|e| match e {
+                    WaypointsError::Blend { .. } => err(file, "[trajectory] blend", e.to_string()),
+                    WaypointsError::TimesNotIncreasing { index } => err(
                         file,
                         "[trajectory] points",
-                        "times must increase".into(),
-                    ));
-                }
-                let shortest = points
-                    .windows(2)
-                    .map(|w| w[1].0 - w[0].0)
-                    .fold(f64::INFINITY, f64::min);
-                if !(t.blend >= 0.0 && t.blend <= shortest) {
-                    return Err(err(
-                        file,
-                        "[trajectory] blend",
-                        format!("must be >= 0 and at most the shortest segment ({shortest} s)"),
-                    ));
-                }
-                Box::new(Waypoints {
-                    points,
-                    blend: t.blend,
-                })
+                        format!(
+                            "times must increase: point {index} is not after the one before \
+                             (the first, after t = 0)"
+                        ),
+                    ),
+                    _ => err(file, "[trajectory] points", e.to_string()),
+                })?;
+                Box::new(w)
             }
             other => {
                 return Err(err(
@@ -1386,6 +1381,21 @@ impl<const N: usize> Runner<N> {
                 }
             })
         });
+        // An effect named on its own that would change nothing is a mistake to report, not a
+        // run to make (`all = true` takes what the profile defines).
+        for (name, on) in &scenario.effects.each {
+            if on.as_bool() == Some(true) {
+                let flexible = params.is_flexible(n);
+                if let Some(why) = Effects::inert(name, &spec, flexible, &range.as_slice()[..n], ts)
+                {
+                    return Err(err(
+                        file,
+                        &format!("[effects] {name}"),
+                        format!("is on but would change nothing: {why}"),
+                    ));
+                }
+            }
+        }
         let sensors = SensorChain::new(
             n,
             effects,

@@ -123,6 +123,65 @@ impl Effects {
     pub fn is_ideal(&self) -> bool {
         *self == Effects::default()
     }
+
+    /// Why the effect `name` would change nothing on a robot with sensor specs `spec`, if it
+    /// would not: a parameter of zero, a rigid robot's missing torque sensor, a delay shorter
+    /// than half the sample period `dt`. `torque_range` is each joint's tau_J full scale.
+    /// `None` for an effect that acts (and for an unknown name).
+    pub fn inert(
+        name: &str,
+        spec: &Sensors,
+        flexible: bool,
+        torque_range: &[f64],
+        dt: f64,
+    ) -> Option<String> {
+        let zero = |key: &str| Some(format!("the profile's `[sensors] {key}` is 0"));
+        let torque_sensor = matches!(
+            name,
+            "torque_noise"
+                | "torque_hysteresis"
+                | "torque_quantization"
+                | "torque_filter"
+                | "harmonic_drive_ripple"
+                | "torque_delay"
+                | "link_position_estimate"
+        );
+        if torque_sensor && !flexible {
+            return Some("a rigid robot has no joint torque sensor (tau_J is tau_m)".into());
+        }
+        let short = |key: &str, d: f64| {
+            ((d / dt).round() < 1.0).then(|| {
+                format!("the profile's `[sensors] {key}` ({d} s) rounds to no sample of {dt} s")
+            })
+        };
+        match name {
+            "encoder_quantization" if spec.motor_encoder_increments == 0 => {
+                zero("motor_encoder_increments")
+            }
+            "position_filter" if spec.position_filter_hz <= 0.0 => zero("position_filter_hz"),
+            "torque_noise" if spec.joint_torque_noise <= 0.0 => zero("joint_torque_noise"),
+            "torque_hysteresis" if spec.joint_torque_hysteresis <= 0.0 => {
+                zero("joint_torque_hysteresis")
+            }
+            "torque_quantization" if spec.joint_torque_bits == 0 => zero("joint_torque_bits"),
+            "torque_quantization" => torque_range.iter().position(|&r| !(r > 0.0)).map(|i| {
+                format!(
+                    "joint {} has no tau_J full scale (`torque_sensor_range` or `torque_limit`)",
+                    i + 1
+                )
+            }),
+            "torque_filter" if spec.joint_torque_filter_hz <= 0.0 => zero("joint_torque_filter_hz"),
+            "harmonic_drive_ripple" if spec.harmonic_drive_ripple <= 0.0 => {
+                zero("harmonic_drive_ripple")
+            }
+            "motor_torque_noise" if spec.motor_torque_noise <= 0.0 => zero("motor_torque_noise"),
+            "position_delay" => short("position_delay", spec.position_delay),
+            "torque_delay" => short("joint_torque_delay", spec.joint_torque_delay),
+            "delays" => short("position_delay", spec.position_delay)
+                .or_else(|| short("joint_torque_delay", spec.joint_torque_delay)),
+            _ => None,
+        }
+    }
 }
 
 /// A small seeded generator (SplitMix64) for the sensor noise.

@@ -13,7 +13,7 @@ use collisense_model::{LoadError, Robot};
 use collisense_sim::friction::FrictionModel;
 use collisense_sim::{
     ContactInfo, ContactWorld, JointParams, Obstacle, Quintic, RunSample, Runner, Scenario,
-    SimState, Simulator, Sinusoid, Trajectory, Waypoints,
+    SimState, Simulator, Sinusoid, Trajectory, Waypoints, WaypointsError,
 };
 
 const N: usize = 7;
@@ -812,6 +812,37 @@ fn quintic_is_rest_to_rest() {
     assert_derivatives_consistent(&q, q.t0 + 0.01, end - 0.01);
 }
 
+/// `Waypoints::new` refuses what the sampler could only guess at: no point (it used to hold
+/// q = 0), a nan, times that do not increase, a blend longer than a segment.
+#[test]
+fn waypoints_new_checks_its_points() {
+    let p = v(BENT);
+    assert_eq!(
+        Waypoints::<N>::new(vec![], 0.0).unwrap_err(),
+        WaypointsError::Empty
+    );
+    let mut nan = p;
+    nan[3] = f64::NAN;
+    assert_eq!(
+        Waypoints::new(vec![(0.0, p), (1.0, nan)], 0.0).unwrap_err(),
+        WaypointsError::NotFinite { index: 1 }
+    );
+    let e = Waypoints::new(vec![(0.0, p), (1.0, p), (1.0, p)], 0.0).unwrap_err();
+    assert_eq!(e, WaypointsError::TimesNotIncreasing { index: 2 });
+    assert_eq!(e.to_string(), "waypoint 2: times must increase");
+    assert_eq!(
+        Waypoints::new(vec![(0.0, p), (0.5, p), (2.0, p)], 0.6).unwrap_err(),
+        WaypointsError::Blend { shortest: 0.5 }
+    );
+    assert!(Waypoints::new(vec![(0.0, p), (0.5, p)], f64::NAN).is_err());
+    let w = Waypoints::new(vec![(0.0, p), (0.5, p)], 0.5).expect("a blend of one segment");
+    assert_eq!(w.sample(3.0).0, p);
+    assert!(
+        Waypoints::new(vec![(2.0, p)], 0.0).is_ok(),
+        "one point: held"
+    );
+}
+
 /// Waypoints pass through every point at its time, at rest there (each segment a
 /// rest-to-rest quintic), hold the first point before it and the last after it, and are
 /// continuous. Through a scenario as well: the desired position streamed at the waypoint
@@ -1599,6 +1630,13 @@ fn scenario_errors_name_the_offending_key() {
             "at most the shortest segment (0.5 s)",
         ),
         (
+            format!(
+                "{base}{ctl}[trajectory]\nkind = \"waypoints\"\npoints = [[0.5, 0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0], [0.5, 0.1, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0]]\n"
+            ),
+            "[trajectory] points",
+            "point 2 is not after the one before",
+        ),
+        (
             format!("{base}{ctl}[trajectory]\nkind = \"waypoints\"\nblend = -0.1\n"),
             "[trajectory] blend",
             "must be >= 0",
@@ -1769,6 +1807,22 @@ fn scenario_errors_name_the_offending_key() {
             format!("{base}[controller]\nkind = \"computed_torque\"\n"),
             "[controller] kind",
             "elastic joints",
+        ),
+        // Effects named on their own that would change nothing (they used to run as ideal).
+        (
+            format!("rigid = true\n{base}{ctl}[effects]\ntorque_noise = true\n"),
+            "[effects] torque_noise",
+            "a rigid robot has no joint torque sensor",
+        ),
+        (
+            format!("{base}{ctl}[effects]\nmotor_torque_noise = true\n"),
+            "[effects] motor_torque_noise",
+            "`[sensors] motor_torque_noise` is 0",
+        ),
+        (
+            format!("sample_rate = 200.0\n{base}{ctl}[effects]\ndelays = true\n"),
+            "[effects] delays",
+            "rounds to no sample of 0.005 s",
         ),
     ];
     for (body, element, needle) in &cases {
