@@ -230,7 +230,9 @@ fn default_tool_radius() -> f64 {
     0.04
 }
 
-/// `[reaction]`: what the robot does when a monitor detects a collision (Fig. 15).
+/// `[reaction]`: what the robot does when a monitor detects a collision (Fig. 15). It acts
+/// from the sample after the detection, as in a control cycle that runs the monitors on the
+/// command it has just sent.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ReactionSpec {
@@ -422,7 +424,8 @@ fn vector<const N: usize>(
 pub struct Truth<const N: usize> {
     /// True state.
     pub state: SimState<N>,
-    /// True joint torque (flexible joints) or the motor torque (rigid).
+    /// True joint torque `K_J (theta - q)` (flexible joints), or for a rigid robot the motor
+    /// torque commanded at this sample (held until the next).
     pub tau_j: JointVector<N>,
     /// External joint torque at the sample.
     pub tau_ext: JointVector<N>,
@@ -531,7 +534,7 @@ enum Reaction {
 /// Motor torques are not limited: the profile's `motor_torque_limit` is not applied. On the
 /// LWR with every effect on, the controllers' commands carry the differentiated 400-increment
 /// encoder through their damping (spikes of tens of N m), and the stop of Figs. 15-16 asks
-/// up to about 3.9 kN m of joint 2 (a limit of 180 N m). Clamped to the profile's limits the
+/// up to about 4.0 kN m of joint 2 (a limit of 180 N m). Clamped to the profile's limits the
 /// arm comes to rest in about 400 ms there, not the survey's 200 ms.
 pub struct Runner<const N: usize> {
     /// The robot (true model).
@@ -1683,16 +1686,20 @@ impl<const N: usize> Runner<N> {
                     }),
                 }
             }
+            // The reaction acts from the next sample: this sample's command is the one the
+            // monitors have just stepped with (recomputing it here, as the runner used to,
+            // drove the next interval with a torque no monitor saw).
             if let Some(o) = fire {
                 self.reaction_time = Some(t);
                 self.react(t, &mx.q, &desired, &o);
-                tau_m = self.command(t, &mx, &self.trajectory.sample(t));
             }
             let go_on = on_sample(&RunSample {
                 measured,
                 truth: Truth {
                     state: x,
-                    tau_j,
+                    // A rigid robot's joint torque is the command that acts from this sample
+                    // on (it used to be the previous sample's).
+                    tau_j: if self.sim.is_flexible() { tau_j } else { tau_m },
                     tau_ext,
                     contacts,
                 },

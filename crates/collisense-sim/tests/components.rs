@@ -690,6 +690,43 @@ fn retract_moves_the_link_away_along_the_estimated_force() {
     assert!(moved.dot(&f_true) > 0.0, "moved into the wall");
 }
 
+/// On a rigid robot with ideal sensors the monitors see the torque that acts: on every sample,
+/// the detecting one included, the measured `tau_m` is the ground truth's joint torque (the
+/// command held until the next sample). The reaction starts on the next sample: the runner
+/// used to recompute the detecting sample's command after the monitors had stepped with it,
+/// and the truth carried the previous sample's command.
+#[test]
+fn the_monitors_see_the_torque_that_acts_and_the_reaction_follows_the_detection() {
+    let mut r = runner(&wall_swing(SURVEY_THRESHOLDS, RETRACT));
+    let samples = r.collect();
+    let t_det = r.reaction_time.expect("the wall contact is detected");
+    for s in &samples {
+        assert_eq!(s.truth.tau_j, s.measured.tau_m, "at {} s", s.measured.t);
+    }
+    let k = samples
+        .iter()
+        .position(|s| (s.measured.t - t_det).abs() < 1e-9)
+        .expect("the sample that fired");
+    // The retraction's quintic starts at the detection: the next sample's desired position
+    // has left the swing's.
+    let swing = Quintic::<N> {
+        q0: v([0.0, -0.3, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        q1: v([0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        t0: 0.0,
+        duration: 1.5,
+    };
+    let on_swing =
+        |s: &RunSample<N>| (s.measured.q_des - swing.sample(s.measured.t).0).amax() < 1e-12;
+    assert!(
+        on_swing(&samples[k]),
+        "the detecting sample follows the swing"
+    );
+    assert!(
+        !on_swing(&samples[k + 1]),
+        "the reaction acts from the next sample"
+    );
+}
+
 /// The retract reflex also works where the force cannot be estimated at the isolated link.
 /// With 5 N m thresholds (any of 4-10 N m) the wall impact of [`wall_swing`] is detected at
 /// its first sample with only joint 2 above threshold, so (58) isolates link 2, whose origin lies on the axes
