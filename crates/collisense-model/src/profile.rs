@@ -24,7 +24,7 @@ pub struct Friction {
 }
 
 impl Friction {
-    fn validate(&self, file: &str, element: &str) -> Result<(), LoadError> {
+    fn validate(&self, file: &str, line: Option<u32>, element: &str) -> Result<(), LoadError> {
         for (k, v) in [
             ("coulomb", self.coulomb),
             ("viscous", self.viscous),
@@ -34,7 +34,7 @@ impl Friction {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(LoadError::new(
                     file,
-                    None,
+                    line,
                     element,
                     format!("`{k}` must be finite and >= 0, got {v}"),
                 ));
@@ -43,7 +43,7 @@ impl Friction {
         if self.stribeck_torque > 0.0 && self.stribeck_velocity <= 0.0 {
             return Err(LoadError::new(
                 file,
-                None,
+                line,
                 element,
                 "`stribeck_velocity` must be > 0 when `stribeck_torque` is set",
             ));
@@ -305,48 +305,101 @@ impl Profile {
                 motor_friction: RawFriction::over(specific.motor_friction, d.motor_friction),
                 link_friction: RawFriction::over(specific.link_friction, d.link_friction),
             };
-            let element = if raw.joints.contains_key(name) {
-                format!("[joints.{name}]")
-            } else {
-                "[defaults]".to_owned()
+            // Where a value came from: the joint's own table when it sets the key, else
+            // [defaults] (a bad default is named there, with its line, not under the joint).
+            let whence = |key: &str, own: bool| -> (String, Option<u32>) {
+                let table = if own {
+                    format!("[joints.{name}]")
+                } else {
+                    "[defaults]".to_owned()
+                };
+                let line = key_line(text, &table, key);
+                (table, line)
             };
-            for (k, v) in [
-                ("stiffness", jp.stiffness),
-                ("damping", jp.damping),
-                ("motor_inertia", jp.motor_inertia),
-                ("torque_limit", jp.torque_limit),
-                ("motor_torque_limit", jp.motor_torque_limit),
-                ("torque_sensor_range", jp.torque_sensor_range),
+            let for_joint = |own: bool| {
+                if own {
+                    String::new()
+                } else {
+                    format!(" (for joint '{name}')")
+                }
+            };
+            for (k, v, own) in [
+                ("stiffness", jp.stiffness, specific.stiffness.is_some()),
+                ("damping", jp.damping, specific.damping.is_some()),
+                (
+                    "motor_inertia",
+                    jp.motor_inertia,
+                    specific.motor_inertia.is_some(),
+                ),
+                (
+                    "torque_limit",
+                    jp.torque_limit,
+                    specific.torque_limit.is_some(),
+                ),
+                (
+                    "motor_torque_limit",
+                    jp.motor_torque_limit,
+                    specific.motor_torque_limit.is_some(),
+                ),
+                (
+                    "torque_sensor_range",
+                    jp.torque_sensor_range,
+                    specific.torque_sensor_range.is_some(),
+                ),
             ] {
                 if !(v.is_finite() && v >= 0.0) {
+                    let (element, line) = whence(k, own);
                     return Err(LoadError::new(
                         file,
-                        None,
+                        line,
                         &element,
-                        format!("`{k}` must be finite and >= 0, got {v}"),
+                        format!("`{k}` must be finite and >= 0, got {v}{}", for_joint(own)),
                     ));
                 }
             }
             if !(jp.gear_ratio.is_finite() && jp.gear_ratio > 0.0) {
+                let own = specific.gear_ratio.is_some();
+                let (element, line) = whence("gear_ratio", own);
                 return Err(LoadError::new(
                     file,
-                    None,
+                    line,
                     &element,
-                    format!("`gear_ratio` must be > 0, got {}", jp.gear_ratio),
+                    format!(
+                        "`gear_ratio` must be > 0, got {}{}",
+                        jp.gear_ratio,
+                        for_joint(own)
+                    ),
                 ));
             }
             if jp.stiffness > 0.0 && jp.motor_inertia <= 0.0 {
+                // Named where the stiffness is set: that is what asks for a motor inertia.
+                let own = specific.stiffness.is_some();
+                let (element, line) = whence("stiffness", own);
                 return Err(LoadError::new(
                     file,
-                    None,
+                    line,
                     &element,
-                    "a flexible joint (stiffness > 0) needs `motor_inertia` > 0 (15)",
+                    format!(
+                        "a flexible joint (stiffness > 0) needs `motor_inertia` > 0 (15){}",
+                        for_joint(own)
+                    ),
                 ));
             }
-            jp.motor_friction
-                .validate(file, &format!("{element}.motor_friction"))?;
-            jp.link_friction
-                .validate(file, &format!("{element}.link_friction"))?;
+            for (key, f, own) in [
+                (
+                    "motor_friction",
+                    &jp.motor_friction,
+                    specific.motor_friction.is_some(),
+                ),
+                (
+                    "link_friction",
+                    &jp.link_friction,
+                    specific.link_friction.is_some(),
+                ),
+            ] {
+                let (table, line) = whence(key, own);
+                f.validate(file, line, &format!("{table}.{key}"))?;
+            }
             joints.push(jp);
         }
         Ok(Profile {
@@ -355,6 +408,33 @@ impl Profile {
             sensors: raw.sensors,
         })
     }
+}
+
+/// The line of `key` in the TOML table `table` (`[joints.j1]`): the key's own line inside the
+/// table, or a sub-table `[joints.j1.key]`, else the table's header (1-based).
+fn key_line(text: &str, table: &str, key: &str) -> Option<u32> {
+    let inner = table.trim_start_matches('[').trim_end_matches(']');
+    let lines: Vec<&str> = text.lines().map(str::trim_start).collect();
+    let is_key = |l: &str| {
+        l.strip_prefix(key)
+            .is_some_and(|rest| rest.trim_start().starts_with('='))
+    };
+    let header = lines.iter().position(|l| l.starts_with(table));
+    if let Some(h) = header {
+        if let Some(k) = lines[h + 1..]
+            .iter()
+            .take_while(|l| !l.starts_with('['))
+            .position(|l| is_key(l))
+        {
+            return Some((h + 1 + k) as u32 + 1);
+        }
+    }
+    let sub = format!("[{inner}.{key}]");
+    lines
+        .iter()
+        .position(|l| l.starts_with(&sub))
+        .or(header)
+        .map(|i| i as u32 + 1)
 }
 
 fn line_of(text: &str, needle: &str) -> Option<u32> {

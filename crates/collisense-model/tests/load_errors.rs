@@ -274,6 +274,83 @@ fn profile_values_are_validated() {
     assert!(profile("[sensors]\nposition_delay = 1.0\n").is_ok());
 }
 
+/// A bad value is named where it is written, with its line: a default under `[defaults]`
+/// (for the joint that takes it; it used to be reported under the joint's own table, with no
+/// line), a joint's own value under its table, a friction sub-table at its header.
+#[test]
+fn profile_errors_name_the_table_and_line_the_value_comes_from() {
+    let e = profile(
+        "[defaults]
+gear_ratio = 100.0
+stiffness = -1.0
+
+[joints.j1]
+damping = 0.1
+",
+    )
+    .expect_err("a negative default");
+    assert_eq!((e.element.as_str(), e.line), ("[defaults]", Some(3)), "{e}");
+    assert!(e.message.contains("(for joint 'j1')"), "{e}");
+    let e = profile(
+        "[defaults]
+stiffness = 100.0
+motor_inertia = 1.0
+
+[joints.j2]
+
+stiffness = 50.0
+damping = -2.0
+",
+    )
+    .expect_err("a negative damping of j2");
+    assert_eq!(
+        (e.element.as_str(), e.line),
+        ("[joints.j2]", Some(8)),
+        "{e}"
+    );
+    assert!(!e.message.contains("for joint"), "{e}");
+    let e = profile(
+        "[joints.j2]
+gear_ratio = 0.0
+",
+    )
+    .expect_err("a zero gear ratio");
+    assert_eq!(
+        (e.element.as_str(), e.line),
+        ("[joints.j2]", Some(2)),
+        "{e}"
+    );
+    // The stiffness asks for the motor inertia: named where the stiffness is.
+    let e = profile(
+        "[defaults]
+stiffness = 100.0
+[joints.j1]
+motor_inertia = 1.0
+",
+    )
+    .expect_err("j2 has no motor inertia");
+    assert_eq!((e.element.as_str(), e.line), ("[defaults]", Some(2)), "{e}");
+    assert!(e.message.contains("(for joint 'j2')"), "{e}");
+    let e = profile(
+        "[joints.j1]
+damping = 0.1
+
+[joints.j1.motor_friction]
+coulomb = -0.1
+",
+    )
+    .expect_err("negative friction");
+    assert_eq!(e.line, Some(4), "{e}");
+    let e = profile(
+        "[defaults]
+link_friction = { coulomb = 0.2, viscous = -1.0 }
+",
+    )
+    .expect_err("negative viscous friction");
+    assert_eq!(e.line, Some(2), "{e}");
+    assert!(e.element.starts_with("[defaults]"), "{e}");
+}
+
 #[test]
 fn profile_defaults_are_overridden_per_joint() {
     let p = profile(
