@@ -10,7 +10,8 @@ use crate::robot::SimState;
 /// Which of the Sec. VII-B effects are on. Physical effects (link friction) and model errors
 /// (end-effector mass) are applied by the scenario runner; the rest here. A rigid robot has
 /// no joint torque sensor: the runner reports its `tau_J` as the commanded `tau_m`, so the
-/// tau_J effects (2, 3 and the tau_J delay) do not act there.
+/// tau_J effects (2, 3 and the tau_J delay) do not act there; its link position is the motor
+/// encoder's (`q = theta`), so the theta effects (1 and the theta delay) act on `q`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Effects {
     /// 1) Motor encoder quantisation (`motor_encoder_increments` per motor revolution).
@@ -345,6 +346,30 @@ impl<const N: usize> SensorChain<N> {
         &self.effects
     }
 
+    /// The motor position the encoder reads, on the link side: `theta` of a flexible joint;
+    /// of a rigid one the link position `q` itself (the simulator's rigid `theta` is only a
+    /// copy of it that its friction step does not keep).
+    fn motor_position(&self, x: &SimState<N>) -> JointVector<N> {
+        JointVector::from_fn(|i, _| {
+            if self.stiffness[i] > 0.0 {
+                x.theta[i]
+            } else {
+                x.q[i]
+            }
+        })
+    }
+
+    /// The motor velocity on the link side (`qd` for a rigid joint, as [`Self::motor_position`]).
+    fn motor_velocity(&self, x: &SimState<N>) -> JointVector<N> {
+        JointVector::from_fn(|i, _| {
+            if self.stiffness[i] > 0.0 {
+                x.theta_dot[i]
+            } else {
+                x.qd[i]
+            }
+        })
+    }
+
     fn front_end_inputs(
         &mut self,
         x: &SimState<N>,
@@ -353,7 +378,7 @@ impl<const N: usize> SensorChain<N> {
         let n = self.n;
         let e = self.effects;
         let s = self.spec;
-        let mut theta = x.theta;
+        let mut theta = self.motor_position(x);
         if e.encoder_quantization && s.motor_encoder_increments > 0 {
             let quantum = core::f64::consts::TAU / s.motor_encoder_increments as f64;
             for i in 0..n {
@@ -363,7 +388,8 @@ impl<const N: usize> SensorChain<N> {
         }
         let mut tau = *tau_j;
         if e.harmonic_drive_ripple {
-            let arg: [f64; N] = core::array::from_fn(|i| 2.0 * x.theta[i] * self.gear[i]);
+            let motor = self.motor_position(x);
+            let arg: [f64; N] = core::array::from_fn(|i| 2.0 * motor[i] * self.gear[i]);
             let (mut sin, mut cos) = ([0.0; N], [0.0; N]);
             sin_cos_slice(&arg[..n], &mut sin[..n], &mut cos[..n]);
             for i in 0..n {
@@ -478,18 +504,22 @@ impl<const N: usize> SensorChain<N> {
                 }
             }
         }
-        // Link position (25) and velocity by differentiation + filter.
-        let q = if e.link_position_estimate {
-            JointVector::from_fn(|i, _| {
-                if i < n && self.stiffness[i] > 0.0 {
+        // Link position: of a flexible joint (25) estimated or measured; of a rigid joint the
+        // motor encoder's (through the gear, `q = theta`), with its quantisation, filter and
+        // delay.
+        let q = JointVector::from_fn(|i, _| {
+            if i >= n {
+                x.q[i]
+            } else if self.stiffness[i] > 0.0 {
+                if e.link_position_estimate {
                     theta[i] - tau[i] / self.stiffness[i]
                 } else {
-                    theta[i]
+                    x.q[i]
                 }
-            })
-        } else {
-            x.q
-        };
+            } else {
+                theta[i]
+            }
+        });
         let qd = if e.velocity_differentiation {
             if let Some((tp, qp, _)) = self.q_prev {
                 let h = t - tp;
@@ -518,10 +548,10 @@ impl<const N: usize> SensorChain<N> {
         let theta_dot = if theta_nonideal {
             match self.theta_prev {
                 Some((tp, thp)) if t > tp => (theta - thp) / (t - tp),
-                _ => x.theta_dot,
+                _ => self.motor_velocity(x),
             }
         } else {
-            x.theta_dot
+            self.motor_velocity(x)
         };
         self.q_prev = Some((t, q, qd));
         self.theta_prev = Some((t, theta));

@@ -1297,3 +1297,57 @@ fn motor_torque_noise_is_uniform_and_leaves_the_other_signals_alone() {
         assert!(b.m.tau_m != a.m.tau_m);
     }
 }
+
+/// A rigid robot's only position sensor is its motor encoder: the measured link position is
+/// the encoder's reading of `q` (through the gear), with its 400 increments, 300 Hz filter and
+/// 1 ms delay, and `theta` reads the same. Before, a rigid chain read the encoder off the
+/// simulator's copy `theta` (which its friction step lets drift from `q`) and passed the true
+/// `q` to the monitors whatever the encoder effects.
+#[test]
+fn a_rigid_robots_link_position_is_its_encoders() {
+    let l = lwr();
+    let quantum = V::from_fn(|i, _| TAU / (400.0 * l.gear[i]));
+    let rigid = |effects: Effects| {
+        SensorChain::new(N, effects, l.spec, V::zeros(), l.gear, l.range, 1e-3, 7)
+    };
+    // theta deliberately 0.5 rad off q: a rigid chain must not read it.
+    let at = |t: f64| {
+        let q = V::from_fn(|i, _| 0.3 + 0.1 * i as f64 + 0.2 * t);
+        let qd = V::from_element(0.2);
+        (state(q, qd, q.add_scalar(0.5), qd * 2.0), V::zeros())
+    };
+    let mut c = rigid(only("encoder_quantization"));
+    let recs = drive(&mut c, 1e-3, 1, 50, at);
+    for r in &recs {
+        assert_eq!(r.m.q, r.m.theta, "q is the encoder's reading");
+        for i in 0..N {
+            let increments = r.m.q[i] / quantum[i];
+            assert!(
+                (increments - increments.round()).abs() < 1e-6,
+                "q on the encoder grid"
+            );
+            assert!(
+                (r.m.q[i] - r.x.q[i]).abs() <= 0.5 * quantum[i] * (1.0 + 1e-9),
+                "reads q"
+            );
+        }
+        assert_eq!(r.m.qd, r.x.qd, "no velocity effect on");
+    }
+    // The delay reaches q too: one sample late at 1 kHz.
+    let mut c = rigid(only("position_delay"));
+    let recs = drive(&mut c, 1e-3, 1, 10, at);
+    for k in 1..recs.len() {
+        assert!(
+            (recs[k].m.q - recs[k - 1].x.q).amax() < 1e-15,
+            "q delayed by 1 ms at {k}"
+        );
+    }
+    // With no effect, the truth (theta read as q, theta_dot as qd).
+    let mut c = rigid(Effects::default());
+    for r in drive(&mut c, 1e-3, 1, 5, at) {
+        assert_eq!(
+            (r.m.q, r.m.theta, r.m.qd, r.m.theta_dot),
+            (r.x.q, r.x.q, r.x.qd, r.x.qd)
+        );
+    }
+}
