@@ -276,9 +276,11 @@ pub struct Scenario {
     pub frictionless: bool,
     /// Duration \[s\].
     pub duration: f64,
-    /// Simulation step \[s\] (default: chosen from the joint and contact stiffness). Rounded to
-    /// a whole number of steps per sample; refused if it does not resolve the stiffest joint
-    /// spring mode (`omega_J h <= 2`).
+    /// Simulation step \[s\] (default: chosen from the joint and contact stiffness). The
+    /// sample is cut into the fewest equal steps no longer than it; refused if those do not
+    /// resolve the stiffest joint spring mode (`omega_J h <= 2`), are past RK4's stability for
+    /// the joint damping (`(D_J / M) h <= 2`) or the stiffest contact on the lightest link
+    /// (`omega_c h <= 2`).
     pub dt: Option<f64>,
     /// Sensor and control rate \[Hz\].
     #[serde(default = "default_rate")]
@@ -682,6 +684,12 @@ fn joint_mode_rates<const N: usize>(
     (omega_joint, damping_rate)
 }
 
+/// The contact mode of stiffness `k` [N/m] on the lightest link a contact can meet, which
+/// reflects about 0.3 kg \[rad/s\].
+fn contact_rate(k: f64) -> f64 {
+    if k > 0.0 { (k / 0.3).sqrt() } else { 0.0 }
+}
+
 /// Chooses the simulation step from the joint and contact stiffness, with a whole number of
 /// steps per sample: `omega_J h <= 2` and `(D_J / M) h <= 2` for the stiffest joint mode (inside RK4's stability
 /// limit of 2.83; a mode that fast, e.g. a light wrist on its spring at several hundred Hz,
@@ -695,12 +703,7 @@ fn choose_substeps<const N: usize>(
     ts: f64,
 ) -> usize {
     let (omega_joint, damping_rate) = joint_mode_rates(model, params, q0);
-    // The lightest link a contact can meet reflects about 0.3 kg.
-    let omega_contact = if contact_stiffness > 0.0 {
-        (contact_stiffness / 0.3).sqrt()
-    } else {
-        0.0
-    };
+    let omega_contact = contact_rate(contact_stiffness);
     // RK4 is stable for real eigenvalues down to -2.78 / h: the joint damping rate too.
     let h = (2.0 / omega_joint.max(1e-9))
         .min(2.0 / damping_rate.max(1e-9))
@@ -1288,17 +1291,41 @@ impl<const N: usize> Runner<N> {
             Some(dt) if dt > 0.0 && dt <= ts => {
                 // A step that does not resolve the joint spring mode is refused: beyond
                 // omega_J dt = 2 RK4 distorts the mode, and the friction impulse on a stuck link
-                // pumps energy into its motor (tests/components.rs).
-                let k = ((ts / dt).round() as usize).max(1);
-                let (omega, _) = joint_mode_rates(&true_model, &params, &q0);
+                // pumps energy into its motor (tests/components.rs). The steps are never longer
+                // than asked (a sample of 1 ms at dt = 0.45 ms takes 3, not 2 of 0.5 ms); the
+                // 1e-9 keeps an exact divisor from taking one more.
+                let k = ((ts / dt - 1e-9).ceil() as usize).max(1);
+                let (omega, damping_rate) = joint_mode_rates(&true_model, &params, &q0);
+                let omega_contact = contact_rate(max_k);
                 let h = ts / k as f64;
+                let steps = format!("{dt} s ({k} steps per sample, {h:.3e} s each)");
                 if omega * h > 2.0 {
                     return Err(err(
                         file,
                         "dt",
                         format!(
-                            "{dt} s ({k} steps per sample, {h:.3e} s each) does not resolve the stiffest joint mode ({omega:.0} rad/s): omega_J dt must be <= 2, so dt <= {:.3e} s",
+                            "{steps} does not resolve the stiffest joint mode ({omega:.0} rad/s): omega_J dt must be <= 2, so dt <= {:.3e} s",
                             2.0 / omega
+                        ),
+                    ));
+                }
+                if damping_rate * h > 2.0 {
+                    return Err(err(
+                        file,
+                        "dt",
+                        format!(
+                            "{steps} is past RK4's stability for the joint damping ({damping_rate:.0} 1/s): (D_J / M) dt must be <= 2, so dt <= {:.3e} s",
+                            2.0 / damping_rate
+                        ),
+                    ));
+                }
+                if omega_contact * h > 2.0 {
+                    return Err(err(
+                        file,
+                        "dt",
+                        format!(
+                            "{steps} does not resolve the stiffest contact ({max_k:.3e} N/m on a 0.3 kg link, {omega_contact:.0} rad/s): omega_c dt must be <= 2, so dt <= {:.3e} s",
+                            2.0 / omega_contact
                         ),
                     ));
                 }

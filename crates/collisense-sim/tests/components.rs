@@ -2129,6 +2129,34 @@ fn a_stuck_wrist_stays_stuck_at_every_step_the_simulator_takes() {
     println!("{e}");
     assert_eq!(e.element, "dt", "{e}");
     assert!(e.message.contains("omega_J dt must be <= 2"), "{e}");
+    // The steps are never longer than asked: 0.45 ms cuts a 1 ms sample into 3 (it used to
+    // round to 2 steps of 0.5 ms), an exact divisor into exactly that many.
+    let rigid = |dt: &str, extra: &str| {
+        format!(
+            "rigid = true\nduration = 0.01\ndt = {dt}\nq0 = {}\n[controller]\nkind = \"pd_gravity\"\n{extra}",
+            toml_list(&q0)
+        )
+    };
+    assert_eq!(runner(&rigid("4.5e-4", "")).substeps, 3);
+    assert_eq!(runner(&rigid("2.5e-4", "")).substeps, 4);
+    assert_eq!(runner(&rigid("1.0e-3", "")).substeps, 1);
+    // A step the stiffest contact would not survive is refused (a 1e8 N/m wall on a 0.3 kg
+    // link rings at 18 krad/s: RK4 needs dt <= 1.1e-4 s).
+    let e = load_error(&rigid(
+        "2.5e-4",
+        "[[obstacles]]\nkind = \"wall\"\nstiffness = 1.0e8\n",
+    ));
+    println!("{e}");
+    assert_eq!(e.element, "dt", "{e}");
+    assert!(e.message.contains("omega_c dt must be <= 2"), "{e}");
+    assert!(
+        runner(&rigid(
+            "1.0e-4",
+            "[[obstacles]]\nkind = \"wall\"\nstiffness = 1.0e8\n"
+        ))
+        .substeps
+            == 10
+    );
 }
 
 /// The profile's `motor_torque_noise` reaches the measured motor torque of the runner: the
