@@ -127,8 +127,12 @@ impl<const N: usize> Controller<N> for PdGravity<N> {
     }
 }
 
-/// Joint impedance with dynamics feedforward: `tau = K (q_d - q) + D (qd_d - qd) + g(q) +
-/// [NE(q_d, qd_d, qdd_d) - g(q_d)]` (motor side for flexible joints, as [`PdGravity`]).
+/// Joint impedance with dynamics feedforward: rigid `tau = K (q_d - q) + D (qd_d - qd) + g(q) +
+/// [NE(q_d, qd_d, qdd_d) - g(q_d)]`. Flexible joints, on the motor side: the link needs
+/// `tau_J,d = NE(q_d, qd_d, qdd_d)` (13), so the motor is sent to `theta_d = q_d + K_J^-1
+/// tau_J,d` (14) with its own inertia's share (15), `u = K (theta_d - theta) + D (qd_d -
+/// theta_dot) + tau_J,d + (B / s) qdd_d`, the `1 / s` undoing the torque feedback's scaling of
+/// `B` (`theta_dd_d` taken as `qdd_d`: the `K_J^-1 d^2 tau_J,d / dt^2` term is dropped).
 #[derive(Clone, Debug)]
 pub struct JointImpedance<const N: usize> {
     /// Joint stiffness [N m/rad].
@@ -137,6 +141,9 @@ pub struct JointImpedance<const N: usize> {
     pub damping: JointVector<N>,
     /// `Some(K_J)` for a flexible-joint robot.
     pub flexible: Option<JointVector<N>>,
+    /// Flexible joints: the motor inertia `B` (link side) of (15), for the feedforward of the
+    /// motor's own acceleration. Unused for a rigid robot (its model carries `B` as armature).
+    pub motor_inertia: JointVector<N>,
     /// Flexible joints: the joint torque feedback `(s, D_s)` of [`PdGravity`], applied to
     /// the whole law's output (feedforward included). `(1, 0)`: none.
     pub torque_feedback: (f64, f64),
@@ -151,18 +158,32 @@ impl<const N: usize> Controller<N> for JointImpedance<N> {
         x: &SimState<N>,
         d: &Desired<N>,
     ) -> JointVector<N> {
-        let ff = *dynamics::rnea(model, ws, &d.0, &d.1, &d.2) - *dynamics::gravity(model, ws, &d.0);
-        let mut pd = PdGravity {
-            kp: self.stiffness,
-            kd: self.damping,
-            flexible: self.flexible,
-            torque_feedback: (1.0, 0.0),
+        let Some(k) = &self.flexible else {
+            let ff =
+                *dynamics::rnea(model, ws, &d.0, &d.1, &d.2) - *dynamics::gravity(model, ws, &d.0);
+            let mut pd = PdGravity {
+                kp: self.stiffness,
+                kd: self.damping,
+                flexible: None,
+                torque_feedback: (1.0, 0.0),
+            };
+            return pd.torque(model, ws, t, x, d) + ff;
         };
-        let mut tau = pd.torque(model, ws, t, x, d) + ff;
-        if let Some(k) = &self.flexible {
-            for i in 0..model.dof() {
-                tau[i] = torque_feedback(tau[i], i, k, x, self.torque_feedback);
-            }
+        let tau_jd = *dynamics::rnea(model, ws, &d.0, &d.1, &d.2);
+        // s >= 1 in a scenario; a law built by hand with none is taken as no feedback.
+        let s = if self.torque_feedback.0 > 0.0 {
+            self.torque_feedback.0
+        } else {
+            1.0
+        };
+        let mut tau = JointVector::<N>::zeros();
+        for i in 0..model.dof() {
+            let theta_d = d.0[i] + tau_jd[i] / k[i];
+            let u = self.stiffness[i] * (theta_d - x.theta[i])
+                + self.damping[i] * (d.1[i] - x.theta_dot[i])
+                + tau_jd[i]
+                + self.motor_inertia[i] / s * d.2[i];
+            tau[i] = torque_feedback(u, i, k, x, self.torque_feedback);
         }
         tau
     }

@@ -878,6 +878,7 @@ impl<const N: usize> Runner<N> {
                 stiffness: kp,
                 damping: kd,
                 flexible,
+                motor_inertia: params.motor_inertia,
                 torque_feedback: (c.torque_feedback, c.torque_damping),
             }),
             "computed_torque" => {

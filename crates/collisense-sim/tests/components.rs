@@ -147,6 +147,35 @@ fn joint_impedance_feedforward_tracks_a_fast_quintic() {
     assert!(ji * 20.0 < pd, "the feedforward must matter: {ji} vs {pd}");
 }
 
+/// On the flexible-joint LWR the feedforward is the reduced model's (13)-(15): the motor is
+/// sent to `theta_d = q_d + K_J^-1 tau_J,d` with `tau_J,d = NE(q_d, qd_d, qdd_d)` and its
+/// own `B qdd_d`. A 1 s quintic (peak 1.9 rad/s on joint 2) with the LWR's torque feedback.
+#[test]
+fn joint_impedance_feedforward_tracks_on_flexible_joints() {
+    let q0 = v(BENT);
+    let q1 = q0 + v([0.6, 1.0, -0.5, 0.8, 0.7, -0.6, 0.9]);
+    let track = |kind: &str| {
+        let mut r = runner(&format!(
+            "frictionless = true\nduration = 1.4\nq0 = {}\n\
+             [controller]\nkind = \"{kind}\"\nomega = 30.0\nzeta = 1.0\n\
+             [trajectory]\nkind = \"quintic\"\nq1 = {}\nt0 = 0.1\nduration = 1.0\n",
+            toml_list(&q0),
+            toml_list(&q1)
+        ));
+        r.collect()
+            .iter()
+            .map(|s| (s.truth.state.q - s.measured.q_des).amax())
+            .fold(0.0, f64::max)
+    };
+    let (ji, pd) = (track("joint_impedance"), track("pd_gravity"));
+    println!("flexible: max |q - q_d|: joint impedance {ji:.3e} rad, PD + gravity {pd:.3e} rad");
+    // Measured 5.9e-4 against 7.1e-3 rad. The law used to send the motor to q_d + K_J^-1 g
+    // and leave out B qdd_d: 6.5e-3 rad, the feedforward all but lost. What is left is the
+    // dropped K_J^-1 tau_J,d rates in theta_d's velocity and acceleration.
+    assert!(ji < 1e-3, "joint impedance tracking error {ji} rad");
+    assert!(ji * 10.0 < pd, "the feedforward must matter: {ji} vs {pd}");
+}
+
 /// On flexible joints the joint impedance takes the LWR's joint torque feedback on its whole
 /// output, feedforward included: `s u + (1 - s) tau_J - D_s tau_J_dot`, with `tau_J` and its
 /// rate from the measured motor and link sides (14).
@@ -156,10 +185,12 @@ fn joint_impedance_torque_feedback_on_flexible_joints() {
     let robot = lwr4();
     let k = JointParams::<N>::from_profile(&robot.profile_or_rigid()).stiffness;
     let model = robot.model.clone();
-    let law = |feedback: (f64, f64)| JointImpedance::<N> {
+    let b = JointParams::<N>::from_profile(&robot.profile_or_rigid()).motor_inertia;
+    let law = |feedback: (f64, f64), b: V| JointImpedance::<N> {
         stiffness: V::from_element(800.0),
         damping: V::from_element(40.0),
         flexible: Some(k),
+        motor_inertia: b,
         torque_feedback: feedback,
     };
     let q = v(BENT);
@@ -175,11 +206,13 @@ fn joint_impedance_torque_feedback_on_flexible_joints() {
         V::from_element(0.5),
     );
     let mut ws = Workspace::<N>::new();
-    let u = law((1.0, 0.0)).torque(&model, &mut ws, 0.0, &x, &desired);
-    let fed = law((4.0, 0.05)).torque(&model, &mut ws, 0.0, &x, &desired);
+    // The law without the motor's own inertia feedforward, then with it: `(B / s) qdd_d`
+    // inside `u`, so that `s u` carries the whole `B qdd_d` the motor needs.
+    let u = law((1.0, 0.0), V::zeros()).torque(&model, &mut ws, 0.0, &x, &desired);
+    let fed = law((4.0, 0.05), b).torque(&model, &mut ws, 0.0, &x, &desired);
     let tau_j = (x.theta - x.q).component_mul(&k);
     let tau_j_dot = (x.theta_dot - x.qd).component_mul(&k);
-    let expected = u * 4.0 - tau_j * 3.0 - tau_j_dot * 0.05;
+    let expected = u * 4.0 + b.component_mul(&desired.2) - tau_j * 3.0 - tau_j_dot * 0.05;
     let diff = (fed - expected).amax() / expected.amax();
     println!("joint impedance torque feedback: {diff:.1e} relative");
     // The same arithmetic in another order: rounding only.
