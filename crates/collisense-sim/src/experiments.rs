@@ -978,6 +978,9 @@ fn payload_errors(s: &[RunSample<N>], fz: f64) -> PayloadErrors {
 /// Fig. 17's other noise seeds (the files' seeds plus 1, 2, ...), run for the report's spread.
 const FIG17_EXTRA_SEEDS: u64 = 3;
 
+/// Fig. 17: the waypoint moves \[rad\] of the report's robustness rows.
+const FIG17_WAYPOINT_MOVES: [f64; 3] = [0.02, -0.03, 0.05];
+
 /// Fig. 17, step 1: the link friction fitted to the residual of `fig17_friction_calibration`
 /// (free motion, no payload) from 1 s on, with its noise seed raised by `seed_offset`.
 fn identify_link_friction(
@@ -1067,6 +1070,20 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         spread.push(payload_errors(&run(&u, robot.clone(), &file)?.1, fz));
     }
     sc = with_friction_correction(&sc, &correction, &friction, n);
+    // How much the result owes to this motion in particular: the same run with each waypoint
+    // joint moved by `d sin(7k + j)` (k the point, j the joint), the same friction fit.
+    let mut moved = Vec::new();
+    for d in FIG17_WAYPOINT_MOVES {
+        let mut u = sc.clone();
+        if let Some(points) = u.trajectory.points.as_mut() {
+            for (k, p) in points.iter_mut().enumerate() {
+                for (j, x) in p.iter_mut().enumerate().skip(1) {
+                    *x += d * ((7 * k + j) as f64).sin();
+                }
+            }
+        }
+        moved.push(payload_errors(&run(&u, robot.clone(), &file)?.1, fz));
+    }
     let (_, s) = run(&sc, robot, &file)?;
     let e = payload_errors(&s, fz);
     // The floor the unmodelled link friction sets without a correction: its torque on the
@@ -1140,7 +1157,7 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         title: "Fig. 17: a 2.4 kg payload identified at the flange during motion".into(),
         paper: "f_ext,x = 0, f_ext,y = 0 and f_ext,z = 2.4 g = 23.54 N correctly reconstructed during motion (here the base frame's z is up, so the weight is f_z = -23.54 N)".into(),
         ours: format!(
-            "0.5 Hz low-passed, link friction identified and corrected: max |f_z + 23.54 N| = {:.2} N ({:.1} %), max |f_x|, |f_y| = {:.2} N ({:.2}-{:.2} N over {} seeds, {} of them within 0.5 N); uncorrected: {:.2} N, {:.2} N",
+            "0.5 Hz low-passed, link friction identified and corrected: max |f_z + 23.54 N| = {:.2} N ({:.1} %), max |f_x|, |f_y| = {:.2} N ({:.2}-{:.2} N over {} seeds, {} of them within 0.5 N; {:.2}-{:.2} N with the waypoints moved by up to {} rad, {} of {} within 0.5 N); uncorrected: {:.2} N, {:.2} N",
             e.z,
             100.0 * e.z / fz.abs(),
             e.xy,
@@ -1148,6 +1165,11 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
             spread.iter().map(|x| x.xy).fold(e.xy, f64::max),
             spread.len() + 1,
             spread.iter().map(|x| x.xy).chain([e.xy]).filter(|x| *x <= 0.5).count(),
+            moved.iter().map(|x| x.xy).fold(f64::INFINITY, f64::min),
+            moved.iter().map(|x| x.xy).fold(0.0, f64::max),
+            FIG17_WAYPOINT_MOVES.iter().fold(0.0f64, |a, d| a.max(d.abs())),
+            moved.iter().filter(|x| x.xy <= 0.5).count(),
+            moved.len(),
             uncorrected.z,
             uncorrected.xy
         ),
@@ -1225,6 +1247,19 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
             "-".into(),
         ]),
         row(&[
+            format!(
+                "the waypoints moved by {} rad (d sin(7k + j) on joint j of point k; same fit and seed): f_z / f_x, f_y [N]",
+                FIG17_WAYPOINT_MOVES.map(|d| format!("{d}")).join(", ")
+            ),
+            "-".into(),
+            moved
+                .iter()
+                .map(|x| format!("{:.3} / {:.3}", x.z, x.xy))
+                .collect::<Vec<_>>()
+                .join("; "),
+            "-".into(),
+        ]),
+        row(&[
             "peak flange speed [m/s]".into(),
             "-".into(),
             format!("{flange_speed:.3}"),
@@ -1238,6 +1273,10 @@ pub fn fig17(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     r.metric("samples", e.samples as f64);
     r.metric("fz_error", e.z);
     r.metric("fxy_error", e.xy);
+    r.metric(
+        "fxy_error_moved_max",
+        moved.iter().map(|x| x.xy).fold(0.0, f64::max),
+    );
     r.metric("uncorrected_fz_error", uncorrected.z);
     r.metric("uncorrected_fxy_error", uncorrected.xy);
     r.metric("ideal_fz_error", ideal.z);

@@ -1607,11 +1607,12 @@ impl<const N: usize> Runner<N> {
         dq * (distance / reach)
     }
 
-    /// The controller's motor torque for the measured state `mx`. The profile's
-    /// `motor_torque_limit` is not applied (see its doc).
+    /// The controller's motor torque for the measured state `mx`, from the model it knows: the
+    /// robot and its tool, not the payload (which it carries as an unknown load, as the
+    /// monitors do). The profile's `motor_torque_limit` is not applied (see its doc).
     fn command(&mut self, t: f64, mx: &SimState<N>, desired: &Desired<N>) -> JointVector<N> {
         self.controller
-            .torque(&self.sim.model, &mut self.ws, t, mx, desired)
+            .torque(&self.nominal_robot.model, &mut self.ws, t, mx, desired)
     }
 
     /// Plays the whole scenario, calling `on_sample` for every sample (and `progress(k, total)`).
