@@ -109,14 +109,19 @@ impl<const N: usize> Robot<N> {
         // A rigid geared robot's model carries the reflected motor inertia B as armature,
         // `(M(q) + B) qdd + C qd + g = tau` (the stiff limit of (13)-(15)), as the simulator's
         // does; a flexible one's B is the motor side's, apart from M(q).
-        if profile.joints.iter().all(|j| j.stiffness == 0.0) {
-            let b: Vec<f64> = profile.joints.iter().map(|j| j.motor_inertia).collect();
-            if b.iter().any(|&b| b != 0.0) {
-                self.model = self
-                    .model
-                    .with_armature(&b)
-                    .map_err(|e| LoadError::new(file, None, "motor_inertia", e.to_string()))?;
-            }
+        // A profile applied over another replaces its armature.
+        let rigid = profile.joints.iter().all(|j| j.stiffness == 0.0);
+        let b: Vec<f64> = profile
+            .joints
+            .iter()
+            .map(|j| if rigid { j.motor_inertia } else { 0.0 })
+            .collect();
+        let n = self.model.dof();
+        if b.iter().any(|&b| b != 0.0) || (0..n).any(|i| self.model.armature(i) != 0.0) {
+            self.model = self
+                .model
+                .with_armature(&b)
+                .map_err(|e| LoadError::new(file, None, "motor_inertia", e.to_string()))?;
         }
         self.profile = Some(profile);
         Ok(())

@@ -445,6 +445,21 @@ impl<const N: usize> Monitor<N> {
                 se(e)
             }
         };
+        // The motor-side observers add B theta_dot to the link momentum: on a model that already
+        // carries B as armature (a rigid geared robot, (M + B) qdd + ... = tau) they would
+        // count it twice.
+        if matches!(
+            c.method,
+            Method::TotalMomentumObserver | Method::MotorFrictionObserver
+        ) && (0..n).any(|i| robot.model.armature(i) > 0.0)
+        {
+            return Err(err(
+                "needs a flexible-joint robot: this one is rigid and its model carries the motor \
+                 inertia B as armature, so there is no motor side to observe apart from the link \
+                 (use momentum_observer with torque = \"motor\")"
+                    .into(),
+            ));
+        }
         let core = match c.method {
             Method::MomentumObserver => Core::Momentum(
                 MomentumObserver::new(m, gain, torque)

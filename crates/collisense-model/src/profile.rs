@@ -23,35 +23,6 @@ pub struct Friction {
     pub stribeck_velocity: f64,
 }
 
-impl Friction {
-    fn validate(&self, file: &str, line: Option<u32>, element: &str) -> Result<(), LoadError> {
-        for (k, v) in [
-            ("coulomb", self.coulomb),
-            ("viscous", self.viscous),
-            ("stribeck_torque", self.stribeck_torque),
-            ("stribeck_velocity", self.stribeck_velocity),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(LoadError::new(
-                    file,
-                    line,
-                    element,
-                    format!("`{k}` must be finite and >= 0, got {v}"),
-                ));
-            }
-        }
-        if self.stribeck_torque > 0.0 && self.stribeck_velocity <= 0.0 {
-            return Err(LoadError::new(
-                file,
-                line,
-                element,
-                "`stribeck_velocity` must be > 0 when `stribeck_torque` is set",
-            ));
-        }
-        Ok(())
-    }
-}
-
 /// A friction table as written: every key optional, `[defaults]` fills the gaps key by key.
 #[derive(Clone, Copy, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -385,20 +356,56 @@ impl Profile {
                     ),
                 ));
             }
-            for (key, f, own) in [
+            // Friction fills key by key from [defaults]: each value is named where it is set.
+            for (key, merged, raw_own) in [
                 (
                     "motor_friction",
                     &jp.motor_friction,
-                    specific.motor_friction.is_some(),
+                    specific.motor_friction,
                 ),
-                (
-                    "link_friction",
-                    &jp.link_friction,
-                    specific.link_friction.is_some(),
-                ),
+                ("link_friction", &jp.link_friction, specific.link_friction),
             ] {
-                let (table, line) = whence(key, own);
-                f.validate(file, line, &format!("{table}.{key}"))?;
+                let own =
+                    |f: fn(&RawFriction) -> Option<f64>| raw_own.as_ref().and_then(f).is_some();
+                let fields: [(&str, f64, bool); 4] = [
+                    ("coulomb", merged.coulomb, own(|f| f.coulomb)),
+                    ("viscous", merged.viscous, own(|f| f.viscous)),
+                    (
+                        "stribeck_torque",
+                        merged.stribeck_torque,
+                        own(|f| f.stribeck_torque),
+                    ),
+                    (
+                        "stribeck_velocity",
+                        merged.stribeck_velocity,
+                        own(|f| f.stribeck_velocity),
+                    ),
+                ];
+                for (k, v, own) in fields {
+                    if !(v.is_finite() && v >= 0.0) {
+                        let (table, line) = whence(key, own);
+                        return Err(LoadError::new(
+                            file,
+                            line,
+                            format!("{table}.{key}"),
+                            format!("`{k}` must be finite and >= 0, got {v}{}", for_joint(own)),
+                        ));
+                    }
+                }
+                if merged.stribeck_torque > 0.0 && merged.stribeck_velocity <= 0.0 {
+                    // Named where the Stribeck torque is set: that is what asks for a velocity.
+                    let own = fields[2].2;
+                    let (table, line) = whence(key, own);
+                    return Err(LoadError::new(
+                        file,
+                        line,
+                        format!("{table}.{key}"),
+                        format!(
+                            "`stribeck_velocity` must be > 0 when `stribeck_torque` is set{}",
+                            for_joint(own)
+                        ),
+                    ));
+                }
             }
             joints.push(jp);
         }

@@ -248,6 +248,32 @@ fn thresholds_must_be_positive_numbers() {
     );
 }
 
+/// A rigid geared robot's model carries B as armature: the motor-side observers, which add
+/// `B theta_dot` to the link momentum, would count it twice, and are refused.
+#[test]
+fn motor_side_observers_are_refused_on_a_model_with_armature() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/robots");
+    let mut lwr =
+        Robot::<7>::from_urdf(dir.join("lwr4.urdf"), Some(&dir.join("lwr4.profile.toml")))
+            .unwrap_or_else(|e| panic!("{e}"));
+    let b: Vec<f64> = (0..7)
+        .map(|i| lwr.profile.as_ref().unwrap().joints[i].motor_inertia)
+        .collect();
+    lwr.model = lwr.model.with_armature(&b).unwrap();
+    for method in ["total_momentum_observer", "motor_friction_observer"] {
+        let text = format!("[[monitor]]\nmethod = \"{method}\"\ngain = 25.0\n");
+        let f = MonitorsFile::from_str_named(&text, "inline").unwrap_or_else(|e| panic!("{e}"));
+        let e = Monitor::<7>::new(&lwr, &f.monitor[0], "inline", 0)
+            .map(|_| ())
+            .expect_err("B counted twice");
+        assert!(
+            e.to_string()
+                .contains("carries the motor inertia B as armature"),
+            "{e}"
+        );
+    }
+}
+
 /// The motor-side observers report a bad gain as a bad gain; only a profile without the
 /// motor inertia B is reported as one.
 #[test]

@@ -349,6 +349,28 @@ link_friction = { coulomb = 0.2, viscous = -1.0 }
     .expect_err("negative viscous friction");
     assert_eq!(e.line, Some(2), "{e}");
     assert!(e.element.starts_with("[defaults]"), "{e}");
+    // Friction fills key by key: a bad default under a joint that sets another key of the
+    // same table is the default's (it used to be named at the joint's table).
+    let e = profile(
+        "[defaults.link_friction]\nviscous = -1.0\n\n[joints.j1.link_friction]\ncoulomb = 0.1\n",
+    )
+    .expect_err("a negative default viscous friction");
+    assert_eq!(
+        (e.element.as_str(), e.line),
+        ("[defaults].link_friction", Some(1)),
+        "{e}"
+    );
+    assert!(
+        e.message.contains("`viscous`") && e.message.contains("(for joint 'j1')"),
+        "{e}"
+    );
+    let e = profile("[joints.j2]\nmotor_friction = { stribeck_torque = 1.0 }\n")
+        .expect_err("a Stribeck torque without its velocity");
+    assert_eq!(
+        (e.element.as_str(), e.line),
+        ("[joints.j2].motor_friction", Some(2)),
+        "{e}"
+    );
 }
 
 #[test]
@@ -573,6 +595,14 @@ fn a_rigid_profiles_motor_inertia_is_the_models_armature() {
     let flexible = with(1000.0);
     assert_eq!(
         (flexible.model.armature(0), flexible.model.armature(1)),
+        (0.0, 0.0)
+    );
+    // A flexible profile applied over the rigid one takes its armature away (it used to stay).
+    let mut again = with(0.0);
+    let p = profile("[defaults]\nstiffness = 1000.0\nmotor_inertia = 2.0\n").unwrap();
+    again.apply_profile(p, "p.toml").unwrap();
+    assert_eq!(
+        (again.model.armature(0), again.model.armature(1)),
         (0.0, 0.0)
     );
 }
