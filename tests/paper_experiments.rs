@@ -188,21 +188,22 @@ fn fig15_16_detection_isolation_and_stop() {
 /// the true 0.5. Without that correction the 0.5 N m link friction alone puts 1.7 N on f_z
 /// and 6.1 N on f_x/f_y (rows of the report).
 ///
-/// Both are inside their targets at the fixed seed: f_z 0.17 N (0.7 %), f_x/f_y 0.39 N, and
-/// 0.35-0.39 N over the four seeds of the report. The margin is thin and owes much to this
+/// Both are inside their targets at the fixed seed: f_z 0.20 N (0.8 %), f_x/f_y 0.41 N, and
+/// 0.34-0.42 N over the four seeds of the report. The margin is thin and owes much to this
 /// motion: what remains is the physics of the effects list, through a gain of 9-15 N per N m
 /// from a joint torque error to f_x or f_y (0.5 N allows 0.03-0.06 N m per joint):
 /// - the 0.2 N m tau_J hysteresis, a bias of up to 0.1 N m per joint that no low pass
-///   removes (0.94 N with the link friction and it alone, more than with every effect on:
+///   removes (about 0.95 N with the link friction and it alone, more than with every effect on:
 ///   the effects do not add up);
 /// - the ripple at twice the motor speed, which slow joints bring down to a few Hz;
 /// - the payload's own inertial force at the velocity steps (0.21 N with ideal signals).
 ///
-/// Moving the waypoints by 0.02-0.05 rad (the report's robustness row) gives 0.45, 0.69 and
-/// 0.64 N: one of three within 0.5 N. This test was ignored at 0.53-0.63 N while the
-/// simulated controller knew the payload and compensated its gravity exactly; a controller
-/// that does not (as when an unknown payload is picked up, and as the monitors do not know
-/// it) moves the arm slightly differently, and at the same seeds the numbers above follow.
+/// Moving the waypoints by 0.02-0.05 rad (the report's robustness row) gives 0.42, 0.69 and
+/// 0.61 N: one of three within 0.5 N. This test was ignored at 0.53-0.63 N while the
+/// simulated controller knew the payload (its gravity compensation and its gains); a
+/// controller that does not (as when an unknown payload is picked up, and as the monitors do
+/// not know it) moves the arm slightly differently, and at the same seeds the numbers above
+/// follow.
 /// An earlier version passed at 0.49 N through a biased friction fit (F_c = 0.51 N m); the
 /// bounded least squares gives F_c = 0.48-0.50 N m.
 #[test]

@@ -1,7 +1,8 @@
 //! Controllers of the simulated robot: PD with gravity compensation, computed torque,
 //! joint impedance and Cartesian impedance (Fig. 13). For flexible joints the joint-space
-//! controllers act on the motor side with the usual gravity-compensated motor reference
-//! `theta_d = q_d + K_J^-1 g(q_d)`.
+//! controllers act on the motor side: PD + gravity with the usual gravity-compensated motor
+//! reference `theta_d = q_d + K_J^-1 g(q_d)`, the joint impedance with the reduced model's
+//! `theta_d = q_d + K_J^-1 NE(q_d, qd_d, qdd_d)`.
 
 use collisense_core::spatial::{Mat3, Vec3};
 use collisense_core::{JointVector, Model, Workspace, dynamics};
@@ -170,12 +171,14 @@ impl<const N: usize> Controller<N> for JointImpedance<N> {
             return pd.torque(model, ws, t, x, d) + ff;
         };
         let tau_jd = *dynamics::rnea(model, ws, &d.0, &d.1, &d.2);
-        // s >= 1 in a scenario; a law built by hand with none is taken as no feedback.
-        let s = if self.torque_feedback.0 > 0.0 {
-            self.torque_feedback.0
+        // s >= 1 in a scenario; a law built by hand with s <= 0 (which would drop u) is taken
+        // as no feedback at all.
+        let feedback = if self.torque_feedback.0 > 0.0 {
+            self.torque_feedback
         } else {
-            1.0
+            (1.0, 0.0)
         };
+        let s = feedback.0;
         let mut tau = JointVector::<N>::zeros();
         for i in 0..model.dof() {
             let theta_d = d.0[i] + tau_jd[i] / k[i];
@@ -183,7 +186,7 @@ impl<const N: usize> Controller<N> for JointImpedance<N> {
                 + self.damping[i] * (d.1[i] - x.theta_dot[i])
                 + tau_jd[i]
                 + self.motor_inertia[i] / s * d.2[i];
-            tau[i] = torque_feedback(u, i, k, x, self.torque_feedback);
+            tau[i] = torque_feedback(u, i, k, x, feedback);
         }
         tau
     }

@@ -840,8 +840,9 @@ impl<const N: usize> Runner<N> {
             }
         }
         // The inertia each joint's gains are scaled by: the link side's diagonal of M(q0)
-        // plus the motor's B, which the rigid model already carries as armature.
-        let m0 = *dynamics::crba(&true_model, &mut Workspace::<N>::new(), &q0);
+        // plus the motor's B, which the rigid model already carries as armature; of the model
+        // the controller knows (the robot and its tool, not the payload).
+        let m0 = *dynamics::crba(&nominal_robot.model, &mut Workspace::<N>::new(), &q0);
         let motor_side = params.is_flexible(n);
         let scaled = |factor: f64| {
             JointVector::<N>::from_fn(|i, _| {
@@ -942,7 +943,7 @@ impl<const N: usize> Runner<N> {
                 let k = c.stiffness.unwrap_or([1500.0; 3]);
                 let kr = c.rotational.map_or(100.0, |r| r[0]);
                 let defaults = default_cartesian_damping(
-                    &true_model,
+                    &nominal_robot.model,
                     &params,
                     c.torque_feedback,
                     &q0,

@@ -165,12 +165,10 @@ impl Effects {
                 zero("joint_torque_hysteresis")
             }
             "torque_quantization" if spec.joint_torque_bits == 0 => zero("joint_torque_bits"),
-            "torque_quantization" => torque_range.iter().position(|&r| !(r > 0.0)).map(|i| {
-                format!(
-                    "joint {} has no tau_J full scale (`torque_sensor_range` or `torque_limit`)",
-                    i + 1
-                )
-            }),
+            // Joints without a full scale are left unquantised; with none, nothing is.
+            "torque_quantization" if torque_range.iter().all(|&r| !(r > 0.0)) => Some(
+                "no joint has a tau_J full scale (`torque_sensor_range` or `torque_limit`)".into(),
+            ),
             "torque_filter" if spec.joint_torque_filter_hz <= 0.0 => zero("joint_torque_filter_hz"),
             "harmonic_drive_ripple" if spec.harmonic_drive_ripple <= 0.0 => {
                 zero("harmonic_drive_ripple")
@@ -178,8 +176,16 @@ impl Effects {
             "motor_torque_noise" if spec.motor_torque_noise <= 0.0 => zero("motor_torque_noise"),
             "position_delay" => short("position_delay", spec.position_delay),
             "torque_delay" => short("joint_torque_delay", spec.joint_torque_delay),
-            "delays" => short("position_delay", spec.position_delay)
-                .or_else(|| short("joint_torque_delay", spec.joint_torque_delay)),
+            // Both delays: inert only if neither acts (a rigid robot's tau_J delay never does).
+            "delays" => {
+                let theta = short("position_delay", spec.position_delay);
+                let tau = if flexible {
+                    short("joint_torque_delay", spec.joint_torque_delay)
+                } else {
+                    Some("a rigid robot has no joint torque sensor".into())
+                };
+                theta.zip(tau).map(|(a, b)| format!("{a}; {b}"))
+            }
             _ => None,
         }
     }

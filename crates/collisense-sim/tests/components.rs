@@ -741,7 +741,8 @@ fn the_monitors_see_the_torque_that_acts_and_the_reaction_follows_the_detection(
         .position(|s| (s.measured.t - t_det).abs() < 1e-9)
         .expect("the sample that fired");
     // The retraction's quintic starts at the detection: the next sample's desired position
-    // has left the swing's.
+    // has left the swing's (this holds for either timing; the loop above is what tells them
+    // apart).
     let swing = Quintic::<N> {
         q0: v([0.0, -0.3, 0.0, 0.0, 0.0, 0.0, 0.0]),
         q1: v([0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0]),
@@ -1893,6 +1894,12 @@ fn scenario_errors_name_the_offending_key() {
             format!("sample_rate = 200.0\n{base}{ctl}[effects]\ndelays = true\n"),
             "[effects] delays",
             "rounds to no sample of 0.005 s",
+        ),
+        // On a rigid robot only the theta delay can act: too short, both are inert.
+        (
+            format!("rigid = true\nsample_rate = 200.0\n{base}{ctl}[effects]\ndelays = true\n"),
+            "[effects] delays",
+            "no joint torque sensor",
         ),
     ];
     for (body, element, needle) in &cases {

@@ -1351,3 +1351,34 @@ fn a_rigid_robots_link_position_is_its_encoders() {
         );
     }
 }
+
+/// `Effects::inert` says an effect would change nothing only when nothing of it acts: the
+/// pair `delays` acts if either delay does (a rigid robot's tau_J delay never does), and
+/// the tau_J quantisation acts on every joint that has a full scale.
+#[test]
+fn an_effect_is_inert_only_when_none_of_it_acts() {
+    let spec = Sensors {
+        position_delay: 1e-3,
+        joint_torque_delay: 0.0,
+        joint_torque_bits: 12,
+        ..lwr().spec
+    };
+    let ranges = [0.0, 100.0, 0.0];
+    assert_eq!(Effects::inert("delays", &spec, true, &ranges, 1e-3), None);
+    assert_eq!(Effects::inert("delays", &spec, false, &ranges, 1e-3), None);
+    assert!(Effects::inert("torque_delay", &spec, true, &ranges, 1e-3).is_some());
+    assert!(Effects::inert("delays", &spec, true, &ranges, 5e-3).is_some());
+    assert_eq!(
+        Effects::inert("torque_quantization", &spec, true, &ranges, 1e-3),
+        None
+    );
+    assert!(Effects::inert("torque_quantization", &spec, true, &[0.0; 3], 1e-3).is_some());
+    assert!(Effects::inert("torque_quantization", &spec, false, &ranges, 1e-3).is_some());
+    for name in Effects::NAMES {
+        assert_eq!(
+            Effects::inert(name, &lwr().spec, true, lwr().range.as_slice(), 1e-3),
+            None,
+            "{name} acts on the LWR"
+        );
+    }
+}
