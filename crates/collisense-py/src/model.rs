@@ -171,7 +171,8 @@ impl PyModel {
         ))
     }
 
-    /// Joint-space inertia matrix M(q) (CRBA), full and symmetric.
+    /// Joint-space inertia matrix M(q) (CRBA), full and symmetric; with a rigid profile that
+    /// gives motor inertias, M(q) + diag(B) (the armature of the model's rigid geared robot).
     fn mass_matrix<'py>(
         &self,
         py: Python<'py>,
