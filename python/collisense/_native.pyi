@@ -62,8 +62,7 @@ class Model:
     def gravity(self, q: ArrayLike) -> _Vec:
         """Gravity torques g(q) (n,)."""
     def mass_matrix(self, q: ArrayLike) -> _Mat:
-        """Joint-space inertia matrix M(q) (n, n), full and symmetric; with a rigid profile that
-        gives motor inertias, M(q) + diag(B) (the model's armature)."""
+        """Joint-space inertia M(q) (n, n), full and symmetric (+ diag(B) for a rigid profile's motor inertias)."""
     def coriolis_matrix(self, q: ArrayLike, qd: ArrayLike) -> _Mat:
         """Christoffel-consistent Coriolis matrix C(q, qd) (n, n) with Mdot = C + C^T (2)."""
     def coriolis(self, q: ArrayLike, qd: ArrayLike) -> _Vec:

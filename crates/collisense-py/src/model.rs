@@ -171,8 +171,7 @@ impl PyModel {
         ))
     }
 
-    /// Joint-space inertia matrix M(q) (CRBA), full and symmetric; with a rigid profile that
-    /// gives motor inertias, M(q) + diag(B) (the armature of the model's rigid geared robot).
+    /// Joint-space inertia M(q) (CRBA), full and symmetric (+ diag(B) for a rigid profile's motor inertias).
     fn mass_matrix<'py>(
         &self,
         py: Python<'py>,
