@@ -52,6 +52,37 @@ impl Batch {
         }
         self.heads.push((m.timestamp, m.t, lens));
     }
+
+    /// Hands the batch's messages to `take` through `m` (refilled in place), counting them in
+    /// `index`; `Some(count)` when `take` asked to stop, an error where the batch's decoding
+    /// stopped.
+    fn deliver(
+        &self,
+        m: &mut JointStateMsg,
+        index: &mut usize,
+        take: &mut dyn FnMut(&JointStateMsg, usize) -> Result<bool, LogError>,
+        bad: &dyn Fn(usize, String) -> LogError,
+    ) -> Result<Option<usize>, LogError> {
+        let mut at = 0;
+        for &(timestamp, t, lens) in &self.heads {
+            m.timestamp = timestamp;
+            m.t = t;
+            for (v, n) in m.arrays_mut().into_iter().zip(lens) {
+                v.clear();
+                v.extend_from_slice(&self.values[at..at + n as usize]);
+                at += n as usize;
+            }
+            let go_on = take(m, *index)?;
+            *index += 1;
+            if !go_on {
+                return Ok(Some(*index));
+            }
+        }
+        match &self.bad {
+            Some(e) => Err(bad(*index, e.clone())),
+            None => Ok(None),
+        }
+    }
 }
 
 enum Source {
@@ -378,23 +409,8 @@ impl JointStateStream {
                         ),
                     )
                 })?;
-                let mut at = 0;
-                for &(timestamp, t, lens) in &batch.heads {
-                    m.timestamp = timestamp;
-                    m.t = t;
-                    for (v, n) in m.arrays_mut().into_iter().zip(lens) {
-                        v.clear();
-                        v.extend_from_slice(&batch.values[at..at + n as usize]);
-                        at += n as usize;
-                    }
-                    let go_on = take(&m, index)?;
-                    index += 1;
-                    if !go_on {
-                        return Ok(index);
-                    }
-                }
-                if let Some(e) = batch.bad {
-                    return Err(bad(index, e));
+                if let Some(stopped) = batch.deliver(&mut m, &mut index, &mut take, &bad)? {
+                    return Ok(stopped);
                 }
             }
             if index != expected {
@@ -463,23 +479,8 @@ fn linear(
         let mut m = JointStateMsg::default();
         let mut index = 0;
         for batch in rx {
-            let mut at = 0;
-            for &(timestamp, t, lens) in &batch.heads {
-                m.timestamp = timestamp;
-                m.t = t;
-                for (v, n) in m.arrays_mut().into_iter().zip(lens) {
-                    v.clear();
-                    v.extend_from_slice(&batch.values[at..at + n as usize]);
-                    at += n as usize;
-                }
-                let go_on = take(&m, index)?;
-                index += 1;
-                if !go_on {
-                    return Ok(index);
-                }
-            }
-            if let Some(e) = batch.bad {
-                return Err(bad(index, e));
+            if let Some(stopped) = batch.deliver(&mut m, &mut index, take, bad)? {
+                return Ok(stopped);
             }
         }
         Ok(index)

@@ -294,30 +294,25 @@ impl Profile {
                     format!(" (for joint '{name}')")
                 }
             };
+            let sp = &specific;
             for (k, v, own) in [
-                ("stiffness", jp.stiffness, specific.stiffness.is_some()),
-                ("damping", jp.damping, specific.damping.is_some()),
-                (
-                    "motor_inertia",
-                    jp.motor_inertia,
-                    specific.motor_inertia.is_some(),
-                ),
-                (
-                    "torque_limit",
-                    jp.torque_limit,
-                    specific.torque_limit.is_some(),
-                ),
+                ("stiffness", jp.stiffness, sp.stiffness),
+                ("damping", jp.damping, sp.damping),
+                ("motor_inertia", jp.motor_inertia, sp.motor_inertia),
+                ("torque_limit", jp.torque_limit, sp.torque_limit),
                 (
                     "motor_torque_limit",
                     jp.motor_torque_limit,
-                    specific.motor_torque_limit.is_some(),
+                    sp.motor_torque_limit,
                 ),
                 (
                     "torque_sensor_range",
                     jp.torque_sensor_range,
-                    specific.torque_sensor_range.is_some(),
+                    sp.torque_sensor_range,
                 ),
-            ] {
+            ]
+            .map(|(k, v, own)| (k, v, own.is_some()))
+            {
                 if !(v.is_finite() && v >= 0.0) {
                     let (element, line) = whence(k, own);
                     return Err(LoadError::new(

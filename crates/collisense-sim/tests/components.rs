@@ -116,17 +116,15 @@ fn computed_torque_gives_linear_decoupled_error_dynamics() {
     assert!(worst < 0.01, "relative departure {worst}");
 }
 
-/// Joint impedance with dynamics feedforward `tau = K e + D e_dot + g(q) + [NE(q_d, qd_d,
-/// qdd_d) - g(q_d)]`: the exact feedforward makes `q = q_d` a solution, so a fast 1 s quintic
-/// (peak 1.9 rad/s on joint 2) is tracked within the zero-order hold's error, at least 20x
-/// better than the same gains without the feedforward (PD + gravity).
-#[test]
-fn joint_impedance_feedforward_tracks_a_fast_quintic() {
+/// The worst tracking error `max |q - q_d|` of the joint impedance and of PD + gravity (same
+/// gains, 30 rad/s, critically damped) on a 1 s quintic from the bent pose (peak 1.9 rad/s
+/// on joint 2), frictionless, ideal sensors; `head` is prepended to the scenario.
+fn fast_quintic_tracking(head: &str) -> (f64, f64) {
     let q0 = v(BENT);
     let q1 = q0 + v([0.6, 1.0, -0.5, 0.8, 0.7, -0.6, 0.9]);
     let track = |kind: &str| {
         let mut r = runner(&format!(
-            "rigid = true\nfrictionless = true\nduration = 1.4\nq0 = {}\n\
+            "{head}frictionless = true\nduration = 1.4\nq0 = {}\n\
              [controller]\nkind = \"{kind}\"\nomega = 30.0\nzeta = 1.0\n\
              [trajectory]\nkind = \"quintic\"\nq1 = {}\nt0 = 0.1\nduration = 1.0\n",
             toml_list(&q0),
@@ -137,7 +135,16 @@ fn joint_impedance_feedforward_tracks_a_fast_quintic() {
             .map(|s| (s.truth.state.q - s.measured.q_des).amax())
             .fold(0.0, f64::max)
     };
-    let (ji, pd) = (track("joint_impedance"), track("pd_gravity"));
+    (track("joint_impedance"), track("pd_gravity"))
+}
+
+/// Joint impedance with dynamics feedforward `tau = K e + D e_dot + g(q) + [NE(q_d, qd_d,
+/// qdd_d) - g(q_d)]`: the exact feedforward makes `q = q_d` a solution, so a fast 1 s quintic
+/// (peak 1.9 rad/s on joint 2) is tracked within the zero-order hold's error, at least 20x
+/// better than the same gains without the feedforward (PD + gravity).
+#[test]
+fn joint_impedance_feedforward_tracks_a_fast_quintic() {
+    let (ji, pd) = fast_quintic_tracking("rigid = true\n");
     println!("max |q - q_d|: joint impedance {ji:.3e} rad, PD + gravity {pd:.3e} rad");
     // Zero-order hold: qdd_d of the quintic moves by its jerk (60 |dq| / T^3 = 60 rad/s^3
     // at most) times T = 1 ms within a period, a torque error of M jerk T / 2 that the
@@ -152,22 +159,7 @@ fn joint_impedance_feedforward_tracks_a_fast_quintic() {
 /// own `B qdd_d`. A 1 s quintic (peak 1.9 rad/s on joint 2) with the LWR's torque feedback.
 #[test]
 fn joint_impedance_feedforward_tracks_on_flexible_joints() {
-    let q0 = v(BENT);
-    let q1 = q0 + v([0.6, 1.0, -0.5, 0.8, 0.7, -0.6, 0.9]);
-    let track = |kind: &str| {
-        let mut r = runner(&format!(
-            "frictionless = true\nduration = 1.4\nq0 = {}\n\
-             [controller]\nkind = \"{kind}\"\nomega = 30.0\nzeta = 1.0\n\
-             [trajectory]\nkind = \"quintic\"\nq1 = {}\nt0 = 0.1\nduration = 1.0\n",
-            toml_list(&q0),
-            toml_list(&q1)
-        ));
-        r.collect()
-            .iter()
-            .map(|s| (s.truth.state.q - s.measured.q_des).amax())
-            .fold(0.0, f64::max)
-    };
-    let (ji, pd) = (track("joint_impedance"), track("pd_gravity"));
+    let (ji, pd) = fast_quintic_tracking("");
     println!("flexible: max |q - q_d|: joint impedance {ji:.3e} rad, PD + gravity {pd:.3e} rad");
     // Measured 5.9e-4 against 7.1e-3 rad. The law used to send the motor to q_d + K_J^-1 g
     // and leave out B qdd_d: 6.5e-3 rad, the feedforward all but lost. What is left is the
