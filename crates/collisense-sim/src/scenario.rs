@@ -543,7 +543,8 @@ pub struct Runner<const N: usize> {
     pub robot: Robot<N>,
     /// The model the monitors use (with the payload model error when that effect is on).
     pub monitor_robot: Robot<N>,
-    /// The model the monitors use outside the effects window: the robot and its tool.
+    /// What is known of the robot, the robot and its tool without the payload: the
+    /// controller's model, and the monitors' outside the effects window.
     nominal_robot: Robot<N>,
     /// The simulator.
     pub sim: Simulator<N>,
@@ -777,8 +778,9 @@ impl<const N: usize> Runner<N> {
                 .with_armature(&b)
                 .map_err(|e| err(file, "robot", e.to_string()))?
         };
-        // Outside the effects window the monitors have the ideal model of what they know: the
-        // robot and its tool, not the payload (it used to be the true model, payload included).
+        // What is known: the robot and its tool, not the payload. The controller's model, and
+        // outside the effects window the monitors' (it used to be the true model, payload
+        // included, for both).
         let nominal_robot = monitor_robot.clone();
         if effects.payload_model_error {
             let last = n - 1;
@@ -1656,8 +1658,9 @@ impl<const N: usize> Runner<N> {
                 ExternalTorque::<N>::tau_ext(&mut self.env, &self.sim.model, &mut self.ws, t, &x);
             let contacts = self.env.world.contacts.clone();
             let desired = self.trajectory.sample(t);
-            // Controller on the measured state; outside the effects window the ideal chain,
-            // the monitors' nominal model and the nominal link friction are used.
+            // Controller on the measured state with the model it knows; outside the effects
+            // window the ideal chain and the nominal link friction are used (and the monitors
+            // get that model too).
             let inside = in_window(self.window, t);
             // The nonideal chain samples every time (its delays and filters run on); the ideal
             // one, stateless, only when it is used.
