@@ -523,7 +523,7 @@ fn read_path(path: &Path, streams: Streams) -> Result<Recording, LogError> {
         return rec;
     }
     if let Some((scan, finished)) = linear_scan::LinearScan::open(path) {
-        return read_linear(scan, &file, streams, !finished);
+        return read_linear(scan, &file, streams, !finished, Some(path));
     }
     let data = std::fs::read(path).map_err(|e| io(&file, format!("cannot read: {e}")))?;
     read_bytes_with(&data, &file, streams)
@@ -664,7 +664,7 @@ pub fn read_bytes_with(data: &[u8], file: &str, streams: Streams) -> Result<Reco
         }
     }
     let scan = linear_scan::LinearScan::from_bytes(data, finished);
-    read_linear(scan, file, streams, !finished)
+    read_linear(scan, file, streams, !finished, None)
 }
 
 /// What a channel's messages are, from its topic, schema and encoding; `Err` is the reason
@@ -1108,13 +1108,15 @@ fn read_indexed(
     Some(col.finish())
 }
 
-/// Reads record by record, from the start: for cut files and files without a usable summary.
-/// Reads a file record by record with `scan`; `truncated` if it is not finished.
+/// Reads a file record by record with `scan`, from the start: for cut files and files without
+/// a usable summary; `truncated` if it is not finished. With the file's `path`, the joint
+/// states read are checked against the count of its message indexes.
 fn read_linear<R: std::io::Read>(
     mut scan: linear_scan::LinearScan<R>,
     file: &str,
     streams: Streams,
     truncated: bool,
+    path: Option<&Path>,
 ) -> Result<Recording, LogError> {
     let mut col = Collector::new(file);
     // A finished file ends with the footer and the magic; anything else was cut short.
@@ -1161,6 +1163,29 @@ fn read_linear<R: std::io::Read>(
                 file: file.to_owned(),
                 message,
             });
+        }
+    }
+    // Every complete chunk's joint states must have been read: fewer means a chunk before
+    // the cut could not be (its header damaged, say), which the scan takes for the cut.
+    let ours = col
+        .channels
+        .iter()
+        .find(|(_, c)| {
+            c.topic == JOINT_STATE && matches!(c.kind, Ok(Kind::JointState | Kind::JointStateCdr))
+        })
+        .map(|(id, _)| *id);
+    if let (Some(path), Some(id)) = (path, ours) {
+        let read = col.rec.joint_states.len();
+        if let Some(expected) = linear_scan::count_messages(path, id) {
+            if read < expected {
+                return Err(LogError::Mcap {
+                    file: file.to_owned(),
+                    message: format!(
+                        "the file's message indexes count {expected} joint states and only \
+                         {read} could be read: it is damaged after them"
+                    ),
+                });
+            }
         }
     }
     col.finish()

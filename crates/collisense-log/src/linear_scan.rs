@@ -151,8 +151,9 @@ impl<R: Read> LinearScan<R> {
                     continue;
                 }
                 Ok(LinearReadEvent::Record { opcode, data }) => (opcode, data),
-                // A cut inside a chunk may also end the chunk's records early.
-                Err(mcap::McapError::UnexpectedEof) => return Ok(End::Cut),
+                // A cut inside a chunk may also end the chunk's records early. A finished file
+                // (its magic at the end) cannot end inside a record: that is damage.
+                Err(mcap::McapError::UnexpectedEof) if !self.finished => return Ok(End::Cut),
                 Err(mcap::McapError::UnexpectedEoc) if !self.finished => return Ok(End::Cut),
                 Err(e) => return Err(e.to_string()),
             };

@@ -8,6 +8,7 @@
 //! thread, in memory of about a chunk.
 
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 
 use crate::chunk_reader::ChunkReader;
@@ -339,12 +340,13 @@ impl JointStateStream {
             last = Some(t);
             Ok(each(index, m))
         };
+        let len = self.len;
         let (file, chunks, channel, joint_state, expected) = match &mut self.source {
             Source::Linear {
                 scan,
                 channel,
                 kind,
-            } => return linear(scan, *channel, kind, &mut take, &bad),
+            } => return linear(scan, *channel, kind, len, &mut take, &bad),
             Source::Loaded(states) => {
                 // Already checked in order by the whole-file reader.
                 for (k, m) in states.iter().enumerate() {
@@ -432,9 +434,14 @@ fn linear(
     scan: &mut LinearScan,
     channel: u16,
     kind: &Kind,
+    expected: usize,
     take: &mut dyn FnMut(&JointStateMsg, usize) -> Result<bool, LogError>,
     bad: &dyn Fn(usize, String) -> LogError,
 ) -> Result<usize, LogError> {
+    // Set when the caller leaves: the worker stops at its next record rather than reading on
+    // to its next full batch (the rest of the file, where joint states are sparse).
+    let left = AtomicBool::new(false);
+    let left = &left;
     std::thread::scope(|s| {
         let (tx, rx) = mpsc::sync_channel::<Batch>(AHEAD);
         s.spawn(move || {
@@ -443,6 +450,7 @@ fn linear(
             // Further /joint_state channels: a message on one is an error, as when read whole.
             let mut others = Vec::new();
             let end = scan.run(|item| match item {
+                _ if left.load(Ordering::Relaxed) => false,
                 Item::Channel(ch) => {
                     if ch.topic == JOINT_STATE && ch.id != channel && !others.contains(&ch.id) {
                         others.push(ch.id);
@@ -476,14 +484,29 @@ fn linear(
             }
             let _ = tx.send(batch);
         });
-        let mut m = JointStateMsg::default();
-        let mut index = 0;
-        for batch in rx {
-            if let Some(stopped) = batch.deliver(&mut m, &mut index, take, bad)? {
-                return Ok(stopped);
+        let delivered = (|| {
+            let mut m = JointStateMsg::default();
+            let mut index = 0;
+            for batch in rx {
+                if let Some(stopped) = batch.deliver(&mut m, &mut index, take, bad)? {
+                    return Ok(stopped);
+                }
             }
-        }
-        Ok(index)
+            // The message indexes count the joint states of every complete chunk: fewer read
+            // means a chunk before the cut could not be (its header damaged, say), not a cut.
+            if index < expected {
+                return Err(bad(
+                    index,
+                    format!(
+                        "the file's message indexes count {expected} joint states and only \
+                         {index} could be read: it is damaged after them"
+                    ),
+                ));
+            }
+            Ok(index)
+        })();
+        left.store(true, Ordering::Relaxed);
+        delivered
     })
 }
 

@@ -1017,3 +1017,33 @@ fn streamed_joint_states_come_in_the_order_asked_for() {
         .to_string();
     assert!(e.contains("joint \"wrist\" appears twice"), "{e}");
 }
+
+/// A cut file whose chunk header is damaged before the cut (its records' length, which no
+/// CRC covers) is an error when streamed: the scan used to take it for the cut and stop
+/// there, dropping every later chunk without a word.
+#[test]
+fn a_damaged_chunk_header_before_the_cut_is_an_error_when_streamed() {
+    let w = write(
+        7,
+        2000,
+        &RecordOptions {
+            compression: Compression::None,
+            ..Default::default()
+        },
+    );
+    let (_, chunks) = joint_state_chunks(&w.bytes);
+    let c = &chunks[chunks.len() / 2];
+    // opcode (1), record length (8), start and end times (16), uncompressed size (8),
+    // CRC (4), compression "" (4), then the records' length (8).
+    let at = c.chunk_start_offset as usize + 1 + 8 + 16 + 8 + 4 + 4;
+    let mut bytes = w.bytes[..w.bytes.len() * 9 / 10].to_vec();
+    let len = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap());
+    bytes[at..at + 8].copy_from_slice(&(len + 1000).to_le_bytes());
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("header.mcap");
+    std::fs::write(&path, &bytes).unwrap();
+    let e = streamed(&path).unwrap_err().to_string();
+    assert!(e.contains("header.mcap") && e.contains("damaged"), "{e}");
+    let e = read_joint_states(&path).unwrap_err().to_string();
+    assert!(e.contains("header.mcap") && e.contains("damaged"), "{e}");
+}
