@@ -522,8 +522,8 @@ fn read_path(path: &Path, streams: Streams) -> Result<Recording, LogError> {
     if let Some(rec) = read_file_indexed(path, &file, streams) {
         return rec;
     }
-    if let Some((scan, finished)) = linear_scan::LinearScan::open(path) {
-        return read_linear(scan, &file, streams, !finished, Some(path));
+    if let Some(scan) = linear_scan::LinearScan::open(path) {
+        return read_linear(scan, &file, streams, Some(path));
     }
     let data = std::fs::read(path).map_err(|e| io(&file, format!("cannot read: {e}")))?;
     read_bytes_with(&data, &file, streams)
@@ -540,7 +540,7 @@ pub(crate) struct SharedFile {
 }
 
 impl SharedFile {
-    fn new(file: File, len: u64) -> Self {
+    pub(crate) fn new(file: File, len: u64) -> Self {
         SharedFile {
             #[cfg(unix)]
             file,
@@ -664,7 +664,7 @@ pub fn read_bytes_with(data: &[u8], file: &str, streams: Streams) -> Result<Reco
         }
     }
     let scan = linear_scan::LinearScan::from_bytes(data, finished);
-    read_linear(scan, file, streams, !finished, None)
+    read_linear(scan, file, streams, None)
 }
 
 /// What a channel's messages are, from its topic, schema and encoding; `Err` is the reason
@@ -1109,18 +1109,18 @@ fn read_indexed(
 }
 
 /// Reads a file record by record with `scan`, from the start: for cut files and files without
-/// a usable summary; `truncated` if it is not finished. With the file's `path`, the joint
+/// a usable summary; truncated if it is not finished. With the file's `path`, the joint
 /// states read are checked against the count of its message indexes.
 fn read_linear<R: std::io::Read>(
     mut scan: linear_scan::LinearScan<R>,
     file: &str,
     streams: Streams,
-    truncated: bool,
     path: Option<&Path>,
 ) -> Result<Recording, LogError> {
     let mut col = Collector::new(file);
     // A finished file ends with the footer and the magic; anything else was cut short.
-    col.rec.truncated = truncated;
+    let extent = scan.extent();
+    col.rec.truncated = !extent.1;
     let mut channels: HashMap<u16, mcap::Channel<'static>> = HashMap::new();
     let mut failed = None;
     let end = scan.run(|item| {
@@ -1176,7 +1176,7 @@ fn read_linear<R: std::io::Read>(
         .map(|(id, _)| *id);
     if let (Some(path), Some(id)) = (path, ours) {
         let read = col.rec.joint_states.len();
-        if let Some(expected) = linear_scan::count_messages(path, id) {
+        if let Some(expected) = linear_scan::count_messages(path, id, extent) {
             if read < expected {
                 return Err(LogError::Mcap {
                     file: file.to_owned(),

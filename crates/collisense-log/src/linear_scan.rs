@@ -16,8 +16,8 @@ use std::sync::Arc;
 use mcap::records::{Record, op};
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
-use crate::MAGIC;
 use crate::chunk_reader::ChunkReader;
+use crate::{MAGIC, SharedFile};
 
 /// What a scan hands out, in file order.
 pub(crate) enum Item<'a> {
@@ -43,6 +43,8 @@ pub(crate) struct LinearScan<R = std::io::Take<File>> {
     reader: LinearReader,
     file: R,
     schemas: HashMap<u16, Arc<mcap::Schema<'static>>>,
+    /// The bytes read: the file's, less the zeros after a cut.
+    end: u64,
     /// Ends in the magic: a record ending early is damage, not a cut.
     finished: bool,
 }
@@ -91,8 +93,8 @@ fn reader(end: u64) -> LinearReader {
 
 impl LinearScan {
     /// Opens `path` at its start; `None` if it cannot be read or has no MCAP magic (the
-    /// whole-file reader says which). The flag is `true` for a finished file.
-    pub(crate) fn open(path: &Path) -> Option<(Self, bool)> {
+    /// whole-file reader says which).
+    pub(crate) fn open(path: &Path) -> Option<Self> {
         let mut file = File::open(path).ok()?;
         let (end, finished) = data_end(&mut file).ok()?;
         let mut head = [0u8; 8];
@@ -102,15 +104,13 @@ impl LinearScan {
             return None;
         }
         file.seek(SeekFrom::Start(0)).ok()?;
-        Some((
-            LinearScan {
-                reader: reader(end),
-                file: file.take(end),
-                schemas: HashMap::new(),
-                finished,
-            },
+        Some(LinearScan {
+            reader: reader(end),
+            file: file.take(end),
+            schemas: HashMap::new(),
+            end,
             finished,
-        ))
+        })
     }
 }
 
@@ -127,12 +127,18 @@ impl<'a> LinearScan<&'a [u8]> {
             reader: reader(end as u64),
             file: &data[..end],
             schemas: HashMap::new(),
+            end: end as u64,
             finished,
         }
     }
 }
 
 impl<R: Read> LinearScan<R> {
+    /// The bytes it reads (the zeros after a cut left off), and whether the file is finished.
+    pub(crate) fn extent(&self) -> (u64, bool) {
+        (self.end, self.finished)
+    }
+
     /// Hands `each` the channels and messages that follow, in file order, until the data
     /// section or the file ends, or `each` returns `false`. `Err` is why the file cannot be
     /// read on (a damaged chunk, a channel naming a schema never defined).
@@ -213,13 +219,14 @@ impl<R: Read> LinearScan<R> {
 /// How many messages of `channel` a recording's complete records hold, without decoding
 /// them: from the message index after each chunk, and by decompressing a chunk only where
 /// its index is missing (a foreign writer's file) or may be cut (the last chunk before a
-/// cut). `None` if the file cannot be read.
-pub(crate) fn count_messages(path: &Path, channel: u16) -> Option<usize> {
-    let mut file = File::open(path).ok()?;
-    let (end, finished) = data_end(&mut file).ok()?;
-    let read_at = |file: &mut File, at: u64, buf: &mut [u8]| -> bool {
-        file.seek(SeekFrom::Start(at)).is_ok() && file.read_exact(buf).is_ok()
-    };
+/// cut). `(end, finished)` is the file's [`LinearScan::extent`]. `None` if the file cannot
+/// be read.
+pub(crate) fn count_messages(
+    path: &Path,
+    channel: u16,
+    (end, finished): (u64, bool),
+) -> Option<usize> {
+    let file = SharedFile::new(File::open(path).ok()?, end);
     let mut reader = ChunkReader::new();
     let mut count = 0usize;
     let mut at = MAGIC.len() as u64;
@@ -227,9 +234,9 @@ pub(crate) fn count_messages(path: &Path, channel: u16) -> Option<usize> {
     // its index gave (`None` while no index record has followed it).
     let mut chunk: Option<(u64, u64, Option<usize>)> = None;
     let mut buf = Vec::new();
-    let mut count_chunk = |file: &mut File, (start, len): (u64, u64)| -> Option<usize> {
+    let mut count_chunk = |(start, len): (u64, u64)| -> Option<usize> {
         buf.resize(usize::try_from(len).ok()?, 0);
-        if !read_at(file, start, &mut buf) {
+        if !file.read_at(start, &mut buf) {
             return None;
         }
         let mut n = 0;
@@ -240,7 +247,7 @@ pub(crate) fn count_messages(path: &Path, channel: u16) -> Option<usize> {
     let mut cut = !finished;
     loop {
         let mut head = [0u8; 9];
-        if at.saturating_add(9) > end || !read_at(&mut file, at, &mut head) {
+        if !file.read_at(at, &mut head) {
             break;
         }
         let len = u64::from_le_bytes(head[1..9].try_into().ok()?);
@@ -257,7 +264,7 @@ pub(crate) fn count_messages(path: &Path, channel: u16) -> Option<usize> {
                     count += match indexed {
                         Some(n) => n,
                         // A damaged chunk counts nothing: reading it is an error anyway.
-                        None => count_chunk(&mut file, (start, len)).unwrap_or(0),
+                        None => count_chunk((start, len)).unwrap_or(0),
                     };
                 }
                 chunk = Some((at, next - at, None));
@@ -265,7 +272,7 @@ pub(crate) fn count_messages(path: &Path, channel: u16) -> Option<usize> {
             op::MESSAGE_INDEX => {
                 // Channel id u16, then a u32 byte length of (log time, offset) pairs.
                 let mut index = [0u8; 6];
-                if len >= 6 && read_at(&mut file, at + 9, &mut index) {
+                if len >= 6 && file.read_at(at + 9, &mut index) {
                     if let Some((_, _, indexed)) = &mut chunk {
                         let n = if u16::from_le_bytes([index[0], index[1]]) == channel {
                             u32::from_le_bytes(index[2..6].try_into().ok()?) as usize / 16
@@ -278,7 +285,7 @@ pub(crate) fn count_messages(path: &Path, channel: u16) -> Option<usize> {
             }
             op::MESSAGE => {
                 let mut id = [0u8; 2];
-                if len >= 2 && read_at(&mut file, at + 9, &mut id) {
+                if len >= 2 && file.read_at(at + 9, &mut id) {
                     count += usize::from(u16::from_le_bytes(id) == channel);
                 }
             }
@@ -293,7 +300,7 @@ pub(crate) fn count_messages(path: &Path, channel: u16) -> Option<usize> {
     if let Some((start, len, indexed)) = chunk {
         count += match (indexed, cut) {
             (Some(n), false) => n,
-            _ => count_chunk(&mut file, (start, len)).unwrap_or(0),
+            _ => count_chunk((start, len)).unwrap_or(0),
         };
     }
     Some(count)

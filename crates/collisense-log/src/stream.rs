@@ -211,7 +211,8 @@ impl JointStateStream {
     /// first message (a foreign file), one of another schema (the reader says what is
     /// wrong), or no joint states on it (there may be ROS 2 ones).
     fn open_linear(path: &Path, name: &str) -> Option<Self> {
-        let (mut scan, finished) = LinearScan::open(path)?;
+        let mut scan = LinearScan::open(path)?;
+        let (_, finished) = scan.extent();
         let mut found = None;
         scan.run(|item| match item {
             Item::Channel(ch) if ch.topic == JOINT_STATE => {
@@ -227,7 +228,7 @@ impl JointStateStream {
             Ok(k @ (Kind::JointState | Kind::JointStateCdr)) => k,
             _ => return None,
         };
-        let len = count_messages(path, ch.id)?;
+        let len = count_messages(path, ch.id, scan.extent())?;
         if len == 0 {
             return None;
         }

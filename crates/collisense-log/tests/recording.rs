@@ -658,6 +658,24 @@ fn a_cut_file_streams_what_the_whole_file_reader_keeps_and_counts_it() {
 /// when streamed, as when read whole: never a wrong joint angle.
 #[test]
 fn a_damaged_chunk_of_a_cut_file_is_an_error_when_streamed() {
+    let (_dir, path) = cut_file_damaged_mid_chunk("flipped.mcap", |bytes, c| {
+        bytes[(c.chunk_start_offset + c.chunk_length / 2) as usize] ^= 0x01;
+    });
+    let e = streamed(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("flipped.mcap") && e.contains("/joint_state") && e.contains("CRC"),
+        "{e}"
+    );
+    assert!(read_joint_states(&path).is_err());
+}
+
+/// An uncompressed recording cut at 90 % of its bytes, with `damage` done to the joint-state
+/// chunk in the middle of it, written as `name` in a temporary directory (kept alive by the
+/// first value).
+fn cut_file_damaged_mid_chunk(
+    name: &str,
+    damage: impl FnOnce(&mut Vec<u8>, &mcap::records::ChunkIndex),
+) -> (tempfile::TempDir, std::path::PathBuf) {
     let w = write(
         7,
         2000,
@@ -667,19 +685,12 @@ fn a_damaged_chunk_of_a_cut_file_is_an_error_when_streamed() {
         },
     );
     let (_, chunks) = joint_state_chunks(&w.bytes);
-    let c = &chunks[chunks.len() / 2];
-    let mid = (c.chunk_start_offset + c.chunk_length / 2) as usize;
     let mut bytes = w.bytes[..w.bytes.len() * 9 / 10].to_vec();
-    bytes[mid] ^= 0x01;
+    damage(&mut bytes, &chunks[chunks.len() / 2]);
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("flipped.mcap");
+    let path = dir.path().join(name);
     std::fs::write(&path, &bytes).unwrap();
-    let e = streamed(&path).unwrap_err().to_string();
-    assert!(
-        e.contains("flipped.mcap") && e.contains("/joint_state") && e.contains("CRC"),
-        "{e}"
-    );
-    assert!(read_joint_states(&path).is_err());
+    (dir, path)
 }
 
 /// The `/joint_state` channel id of a finished file and the chunks holding it, in file order.
@@ -1023,25 +1034,13 @@ fn streamed_joint_states_come_in_the_order_asked_for() {
 /// there, dropping every later chunk without a word.
 #[test]
 fn a_damaged_chunk_header_before_the_cut_is_an_error_when_streamed() {
-    let w = write(
-        7,
-        2000,
-        &RecordOptions {
-            compression: Compression::None,
-            ..Default::default()
-        },
-    );
-    let (_, chunks) = joint_state_chunks(&w.bytes);
-    let c = &chunks[chunks.len() / 2];
-    // opcode (1), record length (8), start and end times (16), uncompressed size (8),
-    // CRC (4), compression "" (4), then the records' length (8).
-    let at = c.chunk_start_offset as usize + 1 + 8 + 16 + 8 + 4 + 4;
-    let mut bytes = w.bytes[..w.bytes.len() * 9 / 10].to_vec();
-    let len = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap());
-    bytes[at..at + 8].copy_from_slice(&(len + 1000).to_le_bytes());
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("header.mcap");
-    std::fs::write(&path, &bytes).unwrap();
+    let (_dir, path) = cut_file_damaged_mid_chunk("header.mcap", |bytes, c| {
+        // opcode (1), record length (8), start and end times (16), uncompressed size (8),
+        // CRC (4), compression "" (4), then the records' length (8).
+        let at = c.chunk_start_offset as usize + 1 + 8 + 16 + 8 + 4 + 4;
+        let len = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap());
+        bytes[at..at + 8].copy_from_slice(&(len + 1000).to_le_bytes());
+    });
     let e = streamed(&path).unwrap_err().to_string();
     assert!(e.contains("header.mcap") && e.contains("damaged"), "{e}");
     let e = read_joint_states(&path).unwrap_err().to_string();
