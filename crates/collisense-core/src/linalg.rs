@@ -64,13 +64,23 @@ pub fn symmetric_eigen<const N: usize>(
 /// In-place Cholesky factorisation `A = L L^T` of the leading `n x n` block (lower triangle
 /// written). Returns `false` if the block is not positive definite.
 pub fn cholesky<const N: usize>(a: &mut SMatrix<f64, N, N>, n: usize) -> bool {
+    cholesky_above(a, n, 0.0).is_ok()
+}
+
+/// [`cholesky`] that also refuses a pivot `L_jj^2` of at most `floor` (a matrix singular up
+/// to rounding), returning the first such `j`.
+pub fn cholesky_above<const N: usize>(
+    a: &mut SMatrix<f64, N, N>,
+    n: usize,
+    floor: f64,
+) -> Result<(), usize> {
     for j in 0..n {
         let mut d = a[(j, j)];
         for k in 0..j {
             d -= a[(j, k)] * a[(j, k)];
         }
-        if !(d > 0.0) {
-            return false;
+        if !(d > floor) {
+            return Err(j);
         }
         let d = ComplexField::sqrt(d);
         a[(j, j)] = d;
@@ -82,7 +92,7 @@ pub fn cholesky<const N: usize>(a: &mut SMatrix<f64, N, N>, n: usize) -> bool {
             a[(i, j)] = s / d;
         }
     }
-    true
+    Ok(())
 }
 
 /// Solves `L L^T x = b` in place with the factor from [`cholesky`].

@@ -306,18 +306,20 @@ fn link_inertia(
     );
     let e = SymmetricEigen::new(i).eigenvalues;
     let scale = i.abs().max().max(f64::MIN_POSITIVE);
-    if e.iter().any(|&x| x <= 0.0) {
+    let tol = 1e-9 * scale;
+    // Zero principal moments are a point mass (or a rod): physical, as in the core. Whether
+    // M(q) stays invertible is the whole model's question, checked once it is built.
+    if e.iter().any(|&x| x < -tol) {
         return Err(LoadError::new(
             file,
             Some(line),
             el,
             format!(
-                "inertia is not positive definite (principal moments {:.6e}, {:.6e}, {:.6e})",
+                "inertia has a negative principal moment ({:.6e}, {:.6e}, {:.6e})",
                 e[0], e[1], e[2]
             ),
         ));
     }
-    let tol = 1e-9 * scale;
     if e[0] + e[1] < e[2] - tol || e[0] + e[2] < e[1] - tol || e[1] + e[2] < e[0] - tol {
         return Err(LoadError::new(
             file,
@@ -709,6 +711,14 @@ pub fn robot_from_urdf_str<const N: usize>(
         };
         LoadError::new(file, line, el, msg)
     })?;
+    if let Some(j) = singular_joint(&model) {
+        return Err(LoadError::new(
+            file,
+            joint_lines[j],
+            format!("<joint name=\"{}\">", joint_names[j]),
+            "M(q) is singular: the bodies this joint moves have no inertia along its motion (point masses on its axis?), so no torque determines its acceleration",
+        ));
+    }
     Ok(Robot {
         name: urdf.name.clone(),
         model,
@@ -720,6 +730,31 @@ pub fn robot_from_urdf_str<const N: usize>(
         urdf_friction: joint_friction,
         profile: None,
     })
+}
+
+/// The first joint whose pivot in the Cholesky factor of `M(q)` vanishes (relative to the
+/// largest diagonal entry), at a configuration inside the limits that no robot is built to be
+/// singular in: a model whose `M` is singular there is singular everywhere but on a set of
+/// measure zero, i.e. structurally (a point mass on a joint axis with nothing else beyond it).
+fn singular_joint<const N: usize>(model: &Model<N>) -> Option<usize> {
+    let n = model.dof();
+    let q = collisense_core::JointVector::<N>::from_fn(|i, _| {
+        if i >= n {
+            return 0.0;
+        }
+        let l = model.limits(i);
+        // Irrational fractions of the range (or of a turn, for continuous joints).
+        let f = (0.5 + 0.618_034 * (i as f64 + 1.0)).fract() * 0.8 + 0.1;
+        if l.lower.is_finite() && l.upper.is_finite() {
+            l.lower + f * (l.upper - l.lower)
+        } else {
+            (f - 0.5) * core::f64::consts::TAU
+        }
+    });
+    let mut ws = collisense_core::Workspace::<N>::new();
+    let mut m = *collisense_core::dynamics::crba(model, &mut ws, &q);
+    let scale = (0..n).map(|i| m[(i, i)].abs()).fold(0.0, f64::max);
+    collisense_core::linalg::cholesky_above(&mut m, n, 1e-12 * scale).err()
 }
 
 fn describe(e: &ModelError) -> (Option<usize>, String) {

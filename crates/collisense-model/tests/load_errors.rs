@@ -76,16 +76,52 @@ fn non_positive_mass_is_named() {
 }
 
 #[test]
-fn inertia_not_positive_definite_is_named() {
+fn a_negative_principal_moment_is_named() {
     let text = robot(&format!(
         r#"<link name="l1"><inertial><mass value="1"/><inertia ixx="1" iyy="-1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>{}"#,
         joint("j1", "revolute", "base", "l1", "0 0 1")
     ));
     let s = err(&text);
     assert!(
-        s.contains("<link name=\"l1\">") && s.contains("not positive definite"),
+        s.contains("<link name=\"l1\">") && s.contains("negative principal moment"),
         "{s}"
     );
+}
+
+/// A link given as a point mass (zero inertia about its centre of mass) is physical, as
+/// in the core and in Pinocchio: one 2 kg point 0.5 m out on a revolute joint has
+/// `M = m r^2 = 0.5`.
+#[test]
+fn a_point_mass_link_loads() {
+    let text = robot(&format!(
+        r#"<link name="l1"><inertial><origin xyz="0.5 0 0"/><mass value="2"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link>{}"#,
+        joint("j1", "revolute", "base", "l1", "0 0 1")
+    ));
+    let r = load(&text).expect("a point mass loads");
+    let mut ws = collisense_core::Workspace::<8>::new();
+    let q = collisense_core::JointVector::<8>::zeros();
+    let m = collisense_core::dynamics::crba(&r.model, &mut ws, &q);
+    assert!((m[(0, 0)] - 0.5).abs() < 1e-15, "{}", m[(0, 0)]);
+}
+
+/// Point masses on the last joint's axis leave that joint nothing to accelerate: `M(q)` is
+/// singular at every `q`, and the joint is named.
+#[test]
+fn a_joint_that_moves_no_inertia_is_named() {
+    let text = robot(&format!(
+        r#"{}<link name="l2"><inertial><origin xyz="0 0 0.3"/><mass value="1"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link>{}{}"#,
+        link("l1"),
+        joint("j1", "revolute", "base", "l1", "0 1 0"),
+        joint("j2", "revolute", "l1", "l2", "0 0 1")
+    ));
+    let s = err(&text);
+    assert!(
+        s.contains("<joint name=\"j2\">") && s.contains("M(q) is singular"),
+        "{s}"
+    );
+    // Off the axis the same point mass is fine.
+    let off = text.replace("xyz=\"0 0 0.3\"", "xyz=\"0.1 0 0.3\"");
+    load(&off).expect("off the axis it loads");
 }
 
 #[test]
