@@ -1,7 +1,8 @@
 """Differential tests: collisense rigid-body dynamics vs Pinocchio.
 
 Models: every URDF in assets/robots (discovered by glob at collection time)
-plus 20 random trees from ``urdf_gen`` (seeds 0..19).  For each model, 100
+plus 20 random trees from ``urdf_gen`` (seeds 0..19) and 5 whose links are, one in
+two, point masses (seeds 100..104).  For each model, 100
 random states (q within limits for bounded joints, else uniform in
 [-pi, pi]; qd, qdd, tau ~ N(0, 1)) are compared quantity by quantity with
 
@@ -45,6 +46,7 @@ import urdf_gen  # noqa: E402  (tests dir is put on sys.path by conftest.py)
 ASSETS = Path(__file__).resolve().parents[2] / "assets" / "robots"
 N_STATES = 100
 RANDOM_SEEDS = range(20)
+POINT_MASS_SEEDS = range(100, 105)
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
@@ -66,7 +68,20 @@ def urdf_link_names(path):
 def _model_specs():
     specs = [pytest.param(("asset", p), id=f"asset-{p.stem}") for p in sorted(ASSETS.glob("*.urdf"))]
     specs += [pytest.param(("random", s), id=f"random-{s:02d}") for s in RANDOM_SEEDS]
+    specs += [pytest.param(("point-mass", s), id=f"point-mass-{s:02d}") for s in POINT_MASS_SEEDS]
     return specs
+
+
+def point_mass_urdf(seed):
+    """A random tree whose links are, one in two, point masses (zero inertia about their
+    centre of mass, which stays off the origin): physical, accepted by Pinocchio and by us."""
+    root = ET.fromstring(urdf_gen.random_urdf(seed))
+    rng = np.random.default_rng(seed)
+    for inertia in root.iter("inertia"):
+        if rng.random() < 0.5:
+            for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+                inertia.set(k, "0")
+    return ET.tostring(root, encoding="unicode")
 
 
 class Case:
@@ -184,9 +199,13 @@ def case(request, tmp_path_factory):
     if kind == "asset":
         path, label = what, f"asset-{what.stem}"
         seed = zlib.crc32(path.stem.encode())
-    else:
+    elif kind == "random":
         path, label = urdf_gen.write_random_urdf(tmp_path_factory.mktemp(f"random{what}"), what), f"random-{what:02d}"
         seed = 1000 + what
+    else:
+        text = point_mass_urdf(what)
+        path = urdf_gen.write_urdf(text, tmp_path_factory.mktemp(f"pointmass{what}"))
+        label, seed = f"point-mass-{what:02d}", 2000 + what
     return Case(label, path, seed)
 
 
