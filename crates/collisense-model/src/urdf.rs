@@ -1,6 +1,8 @@
 //! URDF -> core [`Model`]: movable joints numbered depth first in URDF tree order, child
 //! joints visited by name as Pinocchio's `buildModelFromUrdf` (through urdfdom) does,
-//! fixed joints merged into their parent body.
+//! fixed joints merged into their parent body. A `<mimic>` joint is loaded as a joint of its
+//! own, as Pinocchio's default parser does (and as `joint_states` publishes it); the coupling
+//! is not imposed.
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
