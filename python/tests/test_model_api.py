@@ -319,6 +319,45 @@ def test_list_and_strided_input_does_not_crash(model):
     _lenient(lambda: model.gravity(ints), model.gravity(np.zeros(n)))
 
 
+def _unaligned(a):
+    """`a` copied into float64 memory that starts one byte off an 8-byte boundary (a buffer
+    at an odd offset, a memory map): C-contiguous, but not aligned."""
+    b = np.frombuffer(bytearray(a.nbytes + 1), np.float64, offset=1, count=a.size).reshape(a.shape)
+    b[...] = a
+    assert not b.flags.aligned
+    return b
+
+
+def _packed_field(a):
+    """`a` as the field of a packed record array (strides of 9 or 57 bytes, not whole floats)."""
+    rec = np.zeros(a.shape[0], dtype=[("flag", "i1"), ("x", "f8", a.shape[1:])])
+    rec["x"] = a
+    assert rec["x"].strides[0] % 8 != 0
+    return rec["x"]
+
+
+def test_unaligned_and_packed_arrays_give_the_same_numbers(model):
+    """Such arrays used to be read with the wrong strides (wrong numbers, no error) or to panic
+    inside a batch, after which every call on the model failed (its workspace poisoned)."""
+    inp = good_inputs(model)
+    n = model.dof
+    ref = model.gravity(inp["q"])
+    np.testing.assert_array_equal(model.gravity(_unaligned(inp["q"])), ref)
+    np.testing.assert_array_equal(model.gravity(_packed_field(inp["q"][None, :])[0]), ref)
+    rng = np.random.default_rng(3)
+    T = 20
+    q = inp["q"] + 0.01 * rng.normal(size=(T, n))
+    qd, tau = rng.normal(size=(T, n)), rng.normal(size=(T, n))
+    t = np.arange(T) * 2e-3
+    want = cs.MomentumObserver(model, 10.0, 1e-3).run(q, qd, tau, t=t)
+    for got in (
+        cs.MomentumObserver(model, 10.0, 1e-3).run(_unaligned(q), qd, tau, t=_unaligned(t)),
+        cs.MomentumObserver(model, 10.0, 1e-3).run(_packed_field(q), qd, _packed_field(tau), t=t),
+    ):
+        np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(model.gravity(inp["q"]), ref)
+
+
 # ---------------------------------------------------------------------------
 # model errors
 # ---------------------------------------------------------------------------

@@ -16,13 +16,31 @@ fn shape_of(obj: &Bound<'_, PyAny>) -> String {
         .unwrap_or_else(|_| "?".to_owned())
 }
 
-fn as_f64_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+/// `obj` as an aligned, C-ordered float64 array (`numpy.require(x, float64, "AC")`): a copy
+/// unless it is one already. `numpy.asarray` is not enough: it hands back an unaligned
+/// view, or a field of a packed record whose strides are not whole elements, as it is.
+pub fn as_f64_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Bound<'py, PyAny>> {
     let np = obj.py().import("numpy")?;
-    np.call_method1("asarray", (obj, "float64")).map_err(|e| {
-        PyValueError::new_err(format!(
-            "{name}: cannot be read as an array of floats ({e})"
-        ))
-    })
+    np.call_method1("require", (obj, "float64", ["A", "C"]))
+        .map_err(|e| {
+            PyValueError::new_err(format!(
+                "{name}: cannot be read as an array of floats ({e})"
+            ))
+        })
+}
+
+/// A float64 array `obj` already is, if it can be read in place: aligned to 8 bytes with
+/// every stride a whole number of elements (what `ndarray` views assume). Anything else,
+/// including a packed record's field or a buffer at an odd offset, is `None`.
+fn in_place<'py, D: numpy::ndarray::Dimension>(
+    obj: &Bound<'py, PyAny>,
+) -> Option<numpy::PyReadonlyArray<'py, f64, D>> {
+    use numpy::PyUntypedArrayMethods;
+    let a: numpy::PyReadonlyArray<'py, f64, D> = obj.extract().ok()?;
+    let size = core::mem::size_of::<f64>();
+    let aligned = (a.as_array().as_ptr() as usize).is_multiple_of(core::mem::align_of::<f64>());
+    let whole = a.strides().iter().all(|&s| s % size as isize == 0);
+    (aligned && whole).then_some(a)
 }
 
 /// A 1-D float array of length `n`, as given or converted by `numpy.asarray(x, float64)`.
@@ -31,9 +49,9 @@ pub fn vector_1d<'py>(
     name: &str,
     n: usize,
 ) -> PyResult<PyReadonlyArray1<'py, f64>> {
-    let arr: PyReadonlyArray1<'py, f64> = match obj.extract() {
-        Ok(a) => a,
-        Err(_) => {
+    let arr: PyReadonlyArray1<'py, f64> = match in_place(obj) {
+        Some(a) => a,
+        None => {
             let c = as_f64_array(obj, name)?;
             c.extract().map_err(|_| {
                 PyValueError::new_err(format!(
@@ -87,9 +105,9 @@ pub fn matrix_2d<'py>(
     rows: Option<usize>,
     cols: usize,
 ) -> PyResult<PyReadonlyArray2<'py, f64>> {
-    let arr: PyReadonlyArray2<'py, f64> = match obj.extract() {
-        Ok(a) => a,
-        Err(_) => {
+    let arr: PyReadonlyArray2<'py, f64> = match in_place(obj) {
+        Some(a) => a,
+        None => {
             let c = as_f64_array(obj, name)?;
             c.extract().map_err(|_| {
                 PyValueError::new_err(format!(

@@ -27,12 +27,7 @@ fn matrix_any<'py>(
     obj: &Bound<'py, PyAny>,
     name: &str,
 ) -> PyResult<numpy::PyReadonlyArray2<'py, f64>> {
-    let np = obj.py().import("numpy")?;
-    let a = np.call_method1("asarray", (obj, "float64")).map_err(|e| {
-        PyValueError::new_err(format!(
-            "{name}: cannot be read as an array of floats ({e})"
-        ))
-    })?;
+    let a = crate::convert::as_f64_array(obj, name)?;
     let arr: numpy::PyReadonlyArray2<'py, f64> = a.extract().map_err(|_| {
         PyValueError::new_err(format!(
             "{name}: expected a 2-D array (T, n), got shape {}",

@@ -1,13 +1,13 @@
 //! `collisense.Model`: a URDF robot and its dynamics (names fixed by DESIGN.md).
 
 use std::path::PathBuf;
-use std::sync::{Mutex, MutexGuard};
+use std::sync::{Mutex, MutexGuard, TryLockError};
 
 use collisense_core::spatial::{Transform, Vec3};
 use collisense_core::{Workspace, dynamics};
 use collisense_model::Robot;
 use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::{PyKeyError, PyRuntimeError};
+use pyo3::exceptions::PyKeyError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -29,10 +29,25 @@ impl PyModel {
         }
     }
 
+    /// The scratch workspace, for a caller holding the GIL. While another thread's batch
+    /// holds it (with the GIL released), the wait happens with the GIL released too, so the
+    /// rest of Python goes on. A panic that poisoned it left nothing to trust but nothing
+    /// to lose either: every algorithm overwrites the scratch it reads.
     pub(crate) fn ws(&self) -> PyResult<MutexGuard<'_, Box<Workspace<MAX>>>> {
-        self.ws
-            .lock()
-            .map_err(|_| PyRuntimeError::new_err("model workspace is poisoned"))
+        loop {
+            match self.ws.try_lock() {
+                Ok(g) => return Ok(g),
+                Err(TryLockError::Poisoned(p)) => return Ok(p.into_inner()),
+                Err(TryLockError::WouldBlock) => {
+                    Python::attach(|py| py.detach(|| drop(self.ws_detached())));
+                }
+            }
+        }
+    }
+
+    /// The scratch workspace, for a caller that has released the GIL.
+    pub(crate) fn ws_detached(&self) -> MutexGuard<'_, Box<Workspace<MAX>>> {
+        self.ws.lock().unwrap_or_else(|p| p.into_inner())
     }
 
     pub(crate) fn n(&self) -> usize {

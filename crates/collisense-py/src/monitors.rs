@@ -191,7 +191,7 @@ pub(crate) fn batch<'py>(
         let arr = matrix_2d(a, name, rows, cols)?;
         rows = Some(arr.as_array().dim().0);
         // as_slice() also accepts Fortran order: only C order can be read in place.
-        copies.push(if arr.is_c_contiguous() {
+        copies.push(if arr.is_c_contiguous() && arr.as_slice().is_ok() {
             None
         } else {
             Some(arr.as_array().iter().copied().collect::<Vec<f64>>())
@@ -202,7 +202,7 @@ pub(crate) fn batch<'py>(
     let (t_array, t_copy) = match t {
         Some(t) if !t.is_none() => {
             let a = vector_1d(t, "t", rows)?;
-            if a.is_c_contiguous() {
+            if a.is_c_contiguous() && a.as_slice().is_ok() {
                 (Some(a), None)
             } else {
                 let v = a.as_array().iter().copied().collect();
@@ -447,7 +447,7 @@ impl<M: StepCore> Core<M> {
         let fields = self.fields.clone();
         let (inner, clock) = (&mut self.inner, &mut self.clock);
         let out = py.detach(|| -> Result<Vec<f64>, String> {
-            let mut ws = pm.ws().map_err(|_| "workspace poisoned".to_owned())?;
+            let mut ws = pm.ws_detached();
             let mut out = vec![0.0; rows * out_cols];
             // One state for the whole batch; each row overwrites the first n entries of the
             // fields it uses, so a row costs what n joints cost at any capacity.
