@@ -701,8 +701,10 @@ fn without_a_profile_the_urdf_gives_torque_limits_and_friction() {
 /// `joint_states` a ROS driver publishes; the coupling is not imposed.
 #[test]
 fn a_mimic_joint_loads_as_a_joint_of_its_own() {
-    let mimic = joint("j2", "prismatic", "l1", "l2", "1 0 0")
-        .replace("</joint>", r#"<mimic joint="j1" multiplier="0.5"/></joint>"#);
+    let mimic = joint("j2", "prismatic", "l1", "l2", "1 0 0").replace(
+        "</joint>",
+        r#"<mimic joint="j1" multiplier="0.5"/></joint>"#,
+    );
     let text = robot(&format!(
         "{}{}{}{}",
         link("l1"),
