@@ -291,6 +291,22 @@ def test_write_read_round_trip_is_exact(tmp_path, ros2, joint_states):
     np.testing.assert_allclose(r["monitors"]["mine"]["t"], t, rtol=0, atol=1e-9)
 
 
+def test_write_mcap_records_no_torque_rather_than_zeros(tmp_path):
+    """Without qd there is nothing to write (it used to panic); without any torque none is
+    recorded (it used to be zeros, which replay as a collision): read back as NaN, and the
+    command line refuses to replay it, naming what is missing."""
+    t, q, qd, tau = _synthetic()
+    names = [f"j{i}" for i in range(7)]
+    with pytest.raises(ValueError, match="qd: required"):
+        cs.write_mcap(tmp_path / "x.mcap", names, t, q, None)
+    p = tmp_path / "no_torque.mcap"
+    cs.write_mcap(p, names, t, q, qd)
+    js = cs.read_mcap(p)["joint_state"]
+    assert js["tau_m"].shape == js["tau_j"].shape == q.shape
+    assert np.isnan(js["tau_m"]).all() and np.isnan(js["tau_j"]).all()
+    np.testing.assert_array_equal(js["theta"], q)
+
+
 def test_replay_of_written_file_equals_direct_run(tmp_path):
     m = cs.Model.from_urdf(PANDA)
     t, q, qd, tau = _synthetic(n=m.dof)

@@ -559,7 +559,9 @@ fn replay_robot(
 /// Runs `monitors` over every joint state of `states` as they are decoded; calls `each` for
 /// every monitor and sample (sample index, the joint state, monitor index, its output or
 /// `None` if it refused the sample), which returns whether to go on. Returns how many samples
-/// some monitor refused.
+/// some monitor refused. A sample without an array the monitors need (no `q`, `qd` or torque:
+/// a ROS bag without efforts, say) is refused by all of them, never read as zeros; `input`
+/// names the file in the warning that says so, and when no sample is complete that is an error.
 fn replay_into(
     robot: &Robot<N>,
     states: collisense_log::JointStateStream,
@@ -576,8 +578,19 @@ fn replay_into(
     let mut ws = collisense_core::Workspace::<N>::new();
     let surfaces = robot.link_surfaces(true);
     let mut refused = 0;
+    let (mut incomplete, mut first_incomplete) = (0usize, None);
+    let file = states.name().to_owned();
+    let total = states.len;
     states.for_each(|k, m| {
-        let s = record::from_message(m, n);
+        let s = match m.to_joint_state::<N>(n) {
+            Ok(s) => s,
+            Err(why) => {
+                incomplete += 1;
+                first_incomplete.get_or_insert(why);
+                refused += 1;
+                return (0..monitors.len()).fold(true, |go_on, i| go_on & each(k, m, i, None));
+            }
+        };
         let mut go_on = true;
         let mut any_refused = false;
         for (i, mon) in monitors.iter_mut().enumerate() {
@@ -595,6 +608,16 @@ fn replay_into(
         }
         go_on
     })?;
+    if let Some(why) = first_incomplete {
+        if incomplete == total {
+            return Err(usage(format!(
+                "{file}: {why}, and so does every sample: the monitors need q, qd and a torque"
+            )));
+        }
+        eprintln!(
+            "collisense: warning: {file}: {incomplete} of {total} samples refused for missing arrays (first: {why})"
+        );
+    }
     Ok(refused)
 }
 
@@ -836,7 +859,10 @@ fn fit_friction(
             let Some(o) = o else {
                 return true;
             };
-            let s = record::from_message(msg, n);
+            // The monitor took it, so it is complete.
+            let Ok(s) = msg.to_joint_state::<N>(n) else {
+                return true;
+            };
             let t0 = *start.get_or_insert(s.t);
             if let Some((_, f)) = fits.get_mut(&names[i]) {
                 if s.t - t0 >= settle[i] {

@@ -29,29 +29,6 @@ pub fn joint_state(s: &JointState<N>, n: usize) -> JointStateMsg {
     }
 }
 
-/// A joint state from a message (missing entries are zero).
-pub fn from_message(m: &JointStateMsg, n: usize) -> JointState<N> {
-    let v = |x: &Vec<f64>| {
-        collisense_core::JointVector::<N>::from_fn(|i, _| {
-            if i < n {
-                x.get(i).copied().unwrap_or(0.0)
-            } else {
-                0.0
-            }
-        })
-    };
-    JointState {
-        t: m.time(),
-        q: v(&m.q),
-        qd: v(&m.qd),
-        theta: v(&m.theta),
-        theta_dot: v(&m.theta_dot),
-        tau_m: v(&m.tau_m),
-        tau_j: v(&m.tau_j),
-        ..Default::default()
-    }
-}
-
 /// A monitor message.
 pub fn monitor(t: f64, o: &MonitorOutput<N>, robot: &Robot<N>) -> MonitorMsg {
     let n = robot.model.dof();

@@ -795,6 +795,70 @@ fn replay_and_calibrate_take_the_robots_joints_in_any_recorded_order() {
     }
 }
 
+/// A recording without the torques (a ROS bag without efforts, say) is not replayed as if
+/// they were zero, which made a still arm's residual a collision: with none in any sample
+/// replay and calibrate stop and say so; with some samples lacking them, those are refused and
+/// counted, and the rest replay as they would.
+#[test]
+fn samples_without_the_arrays_the_monitors_need_are_refused_not_zeroed() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let d = dir.path();
+    let (rec, monitors) = simulated(d, 0.5);
+    let before = collisense_log::read(&rec).expect("recording");
+    let rewrite = |path: &Path, drop: &dyn Fn(usize) -> bool| {
+        let mut w = collisense_log::Recorder::create(
+            path,
+            &before.joint_names,
+            &collisense_log::RecordOptions {
+                robot: before.robot.clone(),
+                ..Default::default()
+            },
+        )
+        .expect("create");
+        for (k, m) in before.joint_states.iter().enumerate() {
+            let mut m = m.clone();
+            if drop(k) {
+                (m.tau_m, m.tau_j) = (Vec::new(), Vec::new());
+            }
+            w.joint_state(&m).expect("write");
+        }
+        w.finish().expect("finish");
+    };
+    let none = d.join("no_torques.mcap");
+    rewrite(&none, &|_| true);
+    for cmd in ["replay", "calibrate"] {
+        let o = bin()
+            .args([cmd, none.to_str().unwrap(), "--monitors"])
+            .arg(&monitors)
+            .output()
+            .expect("run");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{cmd}: {e}");
+        assert!(
+            e.contains("no_torques.mcap")
+                && e.contains("lacks a torque")
+                && e.contains("every sample"),
+            "{cmd}: {e}"
+        );
+    }
+    let some = d.join("some_torques.mcap");
+    let total = before.joint_states.len();
+    rewrite(&some, &|k| (100..150).contains(&k));
+    let o = bin()
+        .args(["--json", "replay", some.to_str().unwrap(), "--monitors"])
+        .arg(&monitors)
+        .output()
+        .expect("run");
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    assert!(
+        e.contains(&format!("50 of {total} samples refused for missing arrays")),
+        "{e}"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(v["refused"], 50, "{v}");
+}
+
 /// What replay and calibrate could not do, they say: a recording cut short is replayed and
 /// calibrated on what it holds, with a warning; a monitor without thresholds reports
 /// "detection off", not "no collision"; recordings of two robots are not calibrated together.

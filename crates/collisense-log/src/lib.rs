@@ -393,7 +393,12 @@ impl<W: Write + Seek> Recorder<W> {
                 &self.joint_names,
                 &m.q,
                 &m.qd,
-                &m.tau_j,
+                // A message with only the motor torque has it as the effort.
+                if m.tau_j.is_empty() {
+                    &m.tau_m
+                } else {
+                    &m.tau_j
+                },
             );
             self.put(c, m.timestamp, &data)?;
         }
@@ -1251,10 +1256,9 @@ fn ros_into_joint_states(
                     ),
                 });
             }
-            // Missing velocities or efforts read as zeros.
-            let or_zeros = |v: Vec<f64>| if v.is_empty() { vec![0.0; n] } else { v };
-            let velocity = or_zeros(s.velocity);
-            let effort = or_zeros(s.effort);
+            // Missing velocities or efforts stay empty: `JointStateMsg::to_joint_state` names
+            // them (read as zeros they made a still arm's residual a collision).
+            let (velocity, effort) = (s.velocity, s.effort);
             rec.joint_states.push(JointStateMsg {
                 timestamp: Stamp::from_secs(s.t),
                 t: Some(s.t),

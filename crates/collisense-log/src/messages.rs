@@ -1,6 +1,7 @@
 //! The JSON messages of every channel and their JSON schemas (Foxglove reads both as they
 //! are: schema encoding `jsonschema`, message encoding `json`, times as `{sec, nsec}`).
 
+use collisense_core::{JointState, JointVector};
 use serde::{Deserialize, Serialize};
 
 /// JSON has no NaN or infinity: non-finite numbers are written as `null` and read back as
@@ -94,6 +95,50 @@ impl JointStateMsg {
     /// The sample time \[s\]: the exact one when recorded, else the stamp.
     pub fn time(&self) -> f64 {
         self.t.unwrap_or_else(|| self.timestamp.secs())
+    }
+
+    /// The first `n` joints as a core [`JointState`], with the service's rule for arrays a
+    /// message leaves empty (a ROS `sensor_msgs/JointState` without efforts, say): `q` and
+    /// `qd` are needed and so is one of the torques; a missing `theta` is `q`, `theta_dot`
+    /// is `qd`, and each torque stands in for the other. What is missing is named, never
+    /// read as zeros (a zero torque against a moving arm is a collision that is not there).
+    pub fn to_joint_state<const N: usize>(&self, n: usize) -> Result<JointState<N>, String> {
+        let no_torque = self.tau_m.is_empty() && self.tau_j.is_empty();
+        let missing: Vec<&str> = [
+            (self.q.is_empty(), "q"),
+            (self.qd.is_empty(), "qd (ROS velocity)"),
+            (no_torque, "a torque (tau_m or tau_j; ROS effort)"),
+        ]
+        .into_iter()
+        .filter_map(|(gone, what)| gone.then_some(what))
+        .collect();
+        if !missing.is_empty() {
+            return Err(format!(
+                "the sample at {:.6} s lacks {}",
+                self.time(),
+                missing.join(" and ")
+            ));
+        }
+        let v = |x: &Vec<f64>| {
+            JointVector::<N>::from_fn(|i, _| {
+                if i < n {
+                    x.get(i).copied().unwrap_or(0.0)
+                } else {
+                    0.0
+                }
+            })
+        };
+        let or = |a: &Vec<f64>, b: &Vec<f64>| if a.is_empty() { v(b) } else { v(a) };
+        Ok(JointState {
+            t: self.time(),
+            q: v(&self.q),
+            qd: v(&self.qd),
+            theta: or(&self.theta, &self.q),
+            theta_dot: or(&self.theta_dot, &self.qd),
+            tau_m: or(&self.tau_m, &self.tau_j),
+            tau_j: or(&self.tau_j, &self.tau_m),
+            ..JointState::default()
+        })
     }
 }
 

@@ -251,6 +251,11 @@ impl JointStateStream {
         })
     }
 
+    /// The file's name as given to `open`, for messages.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
     /// Hands out each joint state with the joints `names`, in that order, however the
     /// recording orders them; joints of the recording that are not in `names` (a gripper's,
     /// say) are left out. An error names the joints the recording does not have. A recording

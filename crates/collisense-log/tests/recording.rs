@@ -543,6 +543,56 @@ fn a_ros2_only_file_reads_as_joint_states_and_mismatched_counts_are_named() {
     );
 }
 
+/// A bag without efforts (or velocities) reads with those arrays empty, and the conversion
+/// to a core sample names what is missing instead of reading it as zeros (a zero torque
+/// against a moving arm made a collision that was not there). What can stand in does:
+/// `q` for `theta`, `qd` for `theta_dot`, one torque for the other.
+#[test]
+fn arrays_a_bag_leaves_out_stay_absent_and_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bag.mcap");
+    let q = vec![0.1, 0.2, 0.3];
+    let messages: Vec<(u64, Vec<u8>)> = (0..10)
+        .map(|k| {
+            let t = 1.0 + k as f64 * 1e-3;
+            let effort: &[f64] = if k < 5 { &[] } else { &q };
+            (
+                (t * 1e9).round() as u64,
+                encode_joint_state(t, &names(3), &q, &q, effort),
+            )
+        })
+        .collect();
+    foreign_file(
+        &path,
+        mcap::WriteOptions::new(),
+        "/joint_states",
+        (
+            "sensor_msgs/msg/JointState",
+            "ros2msg",
+            ros2::JOINT_STATE_SCHEMA.as_bytes(),
+        ),
+        "cdr",
+        &messages,
+    );
+    let r = read(&path).unwrap();
+    assert!(r.joint_states[0].tau_m.is_empty() && r.joint_states[0].tau_j.is_empty());
+    let e = r.joint_states[0].to_joint_state::<3>(3).unwrap_err();
+    assert!(
+        e.contains("1.000000 s") && e.contains("lacks a torque"),
+        "{e}"
+    );
+    let s = r.joint_states[5].to_joint_state::<3>(3).unwrap();
+    assert_eq!((s.tau_j[2], s.tau_m[2], s.theta[1]), (0.3, 0.3, 0.2));
+    let mut m = r.joint_states[5].clone();
+    (m.q, m.qd, m.tau_j, m.tau_m) = (vec![], vec![], vec![], vec![1.0; 3]);
+    let e = m.to_joint_state::<3>(3).unwrap_err();
+    assert!(e.ends_with("lacks q and qd (ROS velocity)"), "{e}");
+    m.q = q.clone();
+    m.qd = q.clone();
+    let s = m.to_joint_state::<3>(3).unwrap();
+    assert_eq!((s.tau_j[0], s.theta_dot[2]), (1.0, 0.3));
+}
+
 /// Reads through [`JointStateStream`], collecting what it hands out.
 fn streamed(path: &std::path::Path) -> Result<Vec<JointStateMsg>, LogError> {
     let s = JointStateStream::open(path)?;

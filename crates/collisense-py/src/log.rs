@@ -11,9 +11,15 @@ use pyo3::types::{PyDict, PyList};
 use crate::CollisenseError;
 use crate::convert::{check_finite_2d, matrix_2d, to_py_array2, to_py_vec, vector_1d};
 
-/// Rows as a (T, n) array; `n` is `empty_cols` when there is no row.
+/// Rows as a (T, n) array, `n` the longest row's length or `empty_cols` if every row is
+/// empty; what a row lacks is NaN (an array a sample did not record, such as a bag's efforts).
 fn rows<'py>(py: Python<'py>, v: &[Vec<f64>], empty_cols: usize) -> Bound<'py, PyAny> {
-    let cols = v.iter().map(Vec::len).max().unwrap_or(empty_cols);
+    let cols = v
+        .iter()
+        .map(Vec::len)
+        .max()
+        .filter(|&c| c > 0)
+        .unwrap_or(empty_cols);
     to_py_array2(py, v.len(), cols, |i, j| {
         v[i].get(j).copied().unwrap_or(f64::NAN)
     })
@@ -162,8 +168,8 @@ pub fn read_mcap<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyD
     Ok(out)
 }
 
-/// Writes joint states (t (T,), q, qd (T, n), optional theta, theta_dot, tau_m, tau_j) and
-/// optional residuals {name: (T, n) or (T,)} to an MCAP file that `collisense replay`,
+/// Writes joint states (t (T,), q, qd (T, n), optional theta, theta_dot, tau_m, tau_j; with
+/// no torque given none is recorded, not zeros) and optional residuals {name: (T, n) or (T,)} to an MCAP file that `collisense replay`,
 /// `read_mcap` and Foxglove read. `joint_states` is the `/joint_state` encoding: "json"
 /// (default) or "cdr" (collisense_msgs/msg/JointState: half the size, the fastest replay).
 #[pyfunction]
@@ -242,7 +248,7 @@ pub fn write_mcap(
         .into_iter()
         .map(|r| r.to_vec())
         .collect();
-    let qd_rows = get(Some(qd), "qd")?.unwrap_or_default();
+    let qd_rows = get(Some(qd), "qd")?.ok_or_else(|| PyValueError::new_err("qd: required"))?;
     let tau_m = get(tau_m, "tau_m")?;
     let tau_j = get(tau_j, "tau_j")?;
     let theta = get(theta, "theta")?;
@@ -281,7 +287,7 @@ pub fn write_mcap(
             ));
         }
     }
-    let zero = vec![vec![0.0; n]; rows_n];
+    let row = |a: Option<&Vec<Vec<f64>>>, k: usize| a.map_or_else(Vec::new, |a| a[k].clone());
     py.detach(|| -> Result<(), String> {
         let mut rec = Recorder::create(
             &path,
@@ -299,10 +305,13 @@ pub fn write_mcap(
                 t: Some(times[k]),
                 q: q_rows[k].clone(),
                 qd: qd_rows[k].clone(),
+                // The motor side stands in for the link side and each torque for the
+                // other, as replay would take them. With no torque at all none is recorded
+                // (empty arrays, read back as NaN): zeros would replay as a collision.
                 theta: theta.as_ref().unwrap_or(&q_rows)[k].clone(),
                 theta_dot: theta_dot.as_ref().unwrap_or(&qd_rows)[k].clone(),
-                tau_m: tau_m.as_ref().or(tau_j.as_ref()).unwrap_or(&zero)[k].clone(),
-                tau_j: tau_j.as_ref().or(tau_m.as_ref()).unwrap_or(&zero)[k].clone(),
+                tau_m: row(tau_m.as_ref().or(tau_j.as_ref()), k),
+                tau_j: row(tau_j.as_ref().or(tau_m.as_ref()), k),
             };
             rec.joint_state(&m).map_err(|e| e.to_string())?;
             for (name, r) in &res {
