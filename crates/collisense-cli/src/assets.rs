@@ -106,6 +106,11 @@ pub fn builtin<const N: usize>(name: &str) -> Result<Robot<N>, LoadError> {
     Ok(robot)
 }
 
+/// The TOML text of a built-in scenario.
+pub fn scenario_text(name: &str) -> Option<&'static str> {
+    SCENARIOS.iter().find(|s| s.0 == name).map(|s| s.1)
+}
+
 /// A built-in scenario by name.
 pub fn scenario(name: &str) -> Result<Scenario, LoadError> {
     let Some((_, text)) = SCENARIOS.iter().find(|s| s.0 == name) else {
@@ -127,14 +132,16 @@ pub fn scenario_robot<const N: usize>(sc: &Scenario) -> Result<Robot<N>, LoadErr
     builtin(stem)
 }
 
-/// The URDF and profile text of the robot a built-in scenario names, for recordings.
-pub fn scenario_robot_source(sc: &Scenario) -> Option<collisense_log::RobotSource> {
+/// The URDF and profile text of the robot the built-in scenario `scenario` names, and the
+/// scenario's own text, for recordings.
+pub fn scenario_robot_source(scenario: &str, sc: &Scenario) -> Option<collisense_log::RobotSource> {
     let stem = std::path::Path::new(&sc.robot).file_stem()?.to_str()?;
     let (name, urdf, profile) = ROBOTS.iter().find(|r| r.0 == stem)?;
     Some(collisense_log::RobotSource {
         name: format!("<builtin {name}.urdf>"),
         urdf: (*urdf).to_owned(),
         profile: Some((*profile).to_owned()),
+        scenario: scenario_text(scenario).map(str::to_owned),
     })
 }
 

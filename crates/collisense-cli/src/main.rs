@@ -322,15 +322,17 @@ fn load_scenario(arg: &str) -> Result<(Scenario, Robot<N>, String), Failure> {
     }
 }
 
-/// The URDF and profile text behind `load_scenario(arg)`, stored in recordings so that
-/// `replay` needs no `--robot`.
+/// The URDF, profile and scenario text behind `load_scenario(arg)`, stored in recordings so
+/// that `replay` needs no `--robot` and rebuilds the model the monitors used (tool, `rigid`).
 fn scenario_robot_source(arg: &str, sc: &Scenario) -> Option<RobotSource> {
     let path = Path::new(arg);
     if path.is_file() {
         let (urdf, profile) = sc.robot_paths(path.parent().unwrap_or(Path::new(".")));
-        RobotSource::from_files(&urdf, profile.exists().then_some(profile.as_path()))
+        let mut r = RobotSource::from_files(&urdf, profile.exists().then_some(profile.as_path()))?;
+        r.scenario = std::fs::read_to_string(path).ok();
+        Some(r)
     } else {
-        assets::scenario_robot_source(sc)
+        assets::scenario_robot_source(arg, sc)
     }
 }
 
@@ -545,7 +547,16 @@ fn replay_robot(
                 let prof = collisense_model::Profile::from_str_named(&text, &file, &r.joint_names)?;
                 r.apply_profile(prof, &file)?;
             }
-            r
+            // A simulated recording's monitors knew the robot with the scenario's tool (and
+            // as a rigid one, if it says so): without them the replayed residuals differed.
+            match &src.scenario {
+                Some(text) => {
+                    let file = format!("{} (scenario)", src.name);
+                    let sc = Scenario::from_str_named(text, &file)?;
+                    collisense_sim::known_robot(&sc, &r, &file)?
+                }
+                None => r,
+            }
         }
         (None, None) => {
             return Err(usage(
@@ -1190,7 +1201,7 @@ fn demo(ui: &Ui, out: &Path) -> Result<serde_json::Value, Failure> {
         &mcap,
         &robot.joint_names,
         &RecordOptions {
-            robot: assets::scenario_robot_source(&sc),
+            robot: assets::scenario_robot_source("demo", &sc),
             ..Default::default()
         },
     )?;

@@ -244,6 +244,69 @@ fn simulate_record_replay_round_trip_is_bit_identical() {
     );
 }
 
+/// A simulated recording carries its scenario, so replay without `--robot` rebuilds the
+/// model its monitors used: Fig. 10's arm with its `[tool]`, and the same arm made rigid
+/// (`rigid = true`, the motor inertia as armature). Without them the replayed residuals
+/// differed by up to 18 and 91 N m.
+#[test]
+fn replay_rebuilds_the_tool_and_the_rigid_model_of_a_simulated_recording() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let d = dir.path();
+    let text = std::fs::read_to_string(repo().join("assets/scenarios/fig10_head_impact.toml"))
+        .expect("scenario");
+    assert!(text.contains("\n[tool]"), "the scenario has a tool");
+    let rigid = d.join("rigid.toml");
+    let robot = repo().join("assets/robots/lwr4.urdf");
+    std::fs::write(
+        &rigid,
+        text.replace(
+            "robot = \"../robots/lwr4.urdf\"",
+            &format!("robot = \"{}\"\nrigid = true", robot.display()),
+        ),
+    )
+    .expect("write");
+    let monitors = d.join("k25.toml");
+    std::fs::write(
+        &monitors,
+        "[[monitor]]\nname = \"K25\"\nmethod = \"momentum_observer\"\ntorque = \"joint\"\ngain = 25.0\n",
+    )
+    .expect("write");
+    for (k, scenario) in ["fig10_head_impact", rigid.to_str().unwrap()]
+        .into_iter()
+        .enumerate()
+    {
+        let (rec, out) = (
+            d.join(format!("run{k}.mcap")),
+            d.join(format!("replayed{k}.mcap")),
+        );
+        let o = bin()
+            .args(["--quiet", "simulate", "--scenario", scenario, "--out"])
+            .arg(&rec)
+            .output()
+            .expect("run");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let o = bin()
+            .args(["--quiet", "replay"])
+            .arg(&rec)
+            .arg("--monitors")
+            .arg(&monitors)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("run");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let bits = |p: &Path| {
+            collisense_log::read(p).expect("read").monitors["K25"]
+                .iter()
+                .flat_map(|m| m.residual.iter().map(|x| x.to_bits()))
+                .collect::<Vec<_>>()
+        };
+        let recorded = bits(&rec);
+        assert!(!recorded.is_empty());
+        assert_eq!(recorded, bits(&out), "{scenario}: replay differs");
+    }
+}
+
 #[test]
 fn bad_input_exits_2_with_one_line() {
     let out = bin()

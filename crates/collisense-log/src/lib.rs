@@ -114,8 +114,8 @@ pub struct RecordOptions {
 }
 
 /// A robot's URDF and profile as text, stored in the joint-state channel's metadata
-/// (`robot_name`, `robot_urdf`, `robot_profile`): the channel record comes before the first
-/// message, so even a killed recording keeps it.
+/// (`robot_name`, `robot_urdf`, `robot_profile`, `robot_scenario`): the channel record comes
+/// before the first message, so even a killed recording keeps it.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RobotSource {
     /// Where the URDF came from (a path, or `<builtin lwr4.urdf>`); mesh paths are relative
@@ -125,6 +125,9 @@ pub struct RobotSource {
     pub urdf: String,
     /// The robot profile TOML text, if the robot had one.
     pub profile: Option<String>,
+    /// The scenario TOML text of a simulated recording: its `[tool]` and `rigid` are part of
+    /// the model the monitors used (`collisense_sim::known_robot`), so replay takes them too.
+    pub scenario: Option<String>,
 }
 
 impl RobotSource {
@@ -136,6 +139,7 @@ impl RobotSource {
             name: name.display().to_string(),
             urdf: std::fs::read_to_string(urdf).ok()?,
             profile: profile.and_then(|p| std::fs::read_to_string(p).ok()),
+            scenario: None,
         })
     }
 }
@@ -221,6 +225,9 @@ impl<W: Write + Seek> Recorder<W> {
             meta.insert("robot_urdf".to_owned(), r.urdf.clone());
             if let Some(p) = &r.profile {
                 meta.insert("robot_profile".to_owned(), p.clone());
+            }
+            if let Some(sc) = &r.scenario {
+                meta.insert("robot_scenario".to_owned(), sc.clone());
             }
         }
         let (js_schema, js_encoding) = match options.joint_state_encoding {
@@ -699,6 +706,7 @@ pub(crate) fn joint_state_header(ch: &mcap::Channel, rec: &mut Recording) {
             name: name.clone(),
             urdf: urdf.clone(),
             profile: ch.metadata.get("robot_profile").cloned(),
+            scenario: ch.metadata.get("robot_scenario").cloned(),
         });
     }
 }

@@ -359,6 +359,7 @@ fn the_robot_travels_with_the_recording_even_when_it_is_cut() {
         name: "/robots/arm.urdf".into(),
         urdf: "<robot name=\"arm\"><link name=\"base\"/></robot>".into(),
         profile: Some("[joints.j1]\nstiffness = 1.0\n".into()),
+        scenario: Some("name = \"s\"\nrigid = true\n".into()),
     };
     let w = write(
         7,

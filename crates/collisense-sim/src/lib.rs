@@ -17,6 +17,6 @@ pub use controller::{CartesianImpedance, ComputedTorque, Controller, JointImpeda
 pub use friction::FrictionModel;
 pub use load::PointForce;
 pub use robot::{JointParams, SimState, Simulator};
-pub use scenario::{RunSample, Runner, Scenario, Truth};
+pub use scenario::{RunSample, Runner, Scenario, Truth, known_robot};
 pub use sensors::{Effects, SensorChain};
 pub use trajectory::{Quintic, Sinusoid, Trajectory, Waypoints, WaypointsError};

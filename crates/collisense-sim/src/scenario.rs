@@ -713,11 +713,41 @@ fn choose_substeps<const N: usize>(
     ((ts / h).ceil() as usize).max(1)
 }
 
+/// What is known of `robot` (its profile loaded) in `scenario`: the robot and its `[tool]`,
+/// not the payload, and for a rigid robot (`rigid = true`, or a profile without joint
+/// stiffness) the reflected motor inertia B as armature, `(M(q) + B) qdd + C qd + g = tau`.
+/// The controller's model, the monitors' outside the effects window, and the model
+/// `collisense replay` rebuilds for a recording that carries its scenario.
+pub fn known_robot<const N: usize>(
+    scenario: &Scenario,
+    robot: &Robot<N>,
+    file: &str,
+) -> Result<Robot<N>, LoadError> {
+    let n = robot.model.dof();
+    let mut known = robot.clone();
+    if let Some(t) = &scenario.tool {
+        known.model = add_mass(robot, &robot.model, t, "tool", file)?;
+    }
+    let params = JointParams::<N>::from_profile(&robot.profile_or_rigid());
+    if scenario.rigid || !params.is_flexible(n) {
+        let b: Vec<f64> = (0..n).map(|i| params.motor_inertia[i]).collect();
+        known.model = known
+            .model
+            .with_armature(&b)
+            .map_err(|e| err(file, "robot", e.to_string()))?;
+    }
+    Ok(known)
+}
+
 impl<const N: usize> Runner<N> {
     /// Prepares `scenario` for `robot` (its profile loaded); `file` names the scenario in errors.
     pub fn new(scenario: &Scenario, robot: Robot<N>, file: &str) -> Result<Self, LoadError> {
         let n = robot.model.dof();
         let effects = scenario.effects(file)?;
+        // What is known: the robot and its tool, not the payload. The controller's model, and
+        // outside the effects window the monitors' (it used to be the true model, payload
+        // included, for both).
+        let nominal_robot = known_robot(scenario, &robot, file)?;
         let mut robot = robot;
         let with_tool = match &scenario.tool {
             Some(t) => Some(add_mass(&robot, &robot.model, t, "tool", file)?),
@@ -759,7 +789,6 @@ impl<const N: usize> Runner<N> {
             }
         }
         // The rigid model of a geared robot carries the reflected motor inertia as armature.
-        let monitor_base = robot.model.clone();
         let mut true_model = payload_model.unwrap_or_else(|| robot.model.clone());
         if !params.is_flexible(n) {
             let b: Vec<f64> = (0..n).map(|i| params.motor_inertia[i]).collect();
@@ -769,19 +798,7 @@ impl<const N: usize> Runner<N> {
         }
         robot.model = true_model.clone();
         // The monitors know the robot (and its tool), not the payload.
-        let mut monitor_robot = robot.clone();
-        monitor_robot.model = if params.is_flexible(n) {
-            monitor_base
-        } else {
-            let b: Vec<f64> = (0..n).map(|i| params.motor_inertia[i]).collect();
-            monitor_base
-                .with_armature(&b)
-                .map_err(|e| err(file, "robot", e.to_string()))?
-        };
-        // What is known: the robot and its tool, not the payload. The controller's model, and
-        // outside the effects window the monitors' (it used to be the true model, payload
-        // included, for both).
-        let nominal_robot = monitor_robot.clone();
+        let mut monitor_robot = nominal_robot.clone();
         if effects.payload_model_error {
             let last = n - 1;
             let b = *monitor_robot.model.inertia(last);
