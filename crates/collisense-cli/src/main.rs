@@ -238,7 +238,11 @@ impl From<LoadError> for Failure {
 impl From<collisense_log::LogError> for Failure {
     fn from(e: collisense_log::LogError) -> Self {
         Failure {
-            code: 2,
+            // A recording that cannot be written is a runtime failure; the rest is the input.
+            code: match e {
+                collisense_log::LogError::Write { .. } => 1,
+                _ => 2,
+            },
             message: e.to_string(),
         }
     }
@@ -483,22 +487,24 @@ fn simulate(
     rec.finish()?;
     let wall = t0.elapsed().as_secs_f64();
     let (stopped, simulated) = (played.interrupted, played.simulated_s);
+    if stopped {
+        return Err(Failure {
+            code: INTERRUPTED,
+            message: format!(
+                "simulate interrupted: {} holds the first {simulated:.3} of {} s (file finished)",
+                out.display(),
+                sc.duration
+            ),
+        });
+    }
     ui.say(&format!(
-        "{}: {simulated:.2} s simulated in {wall:.2} s ({:.0}x real time) -> {}{}",
+        "{}: {simulated:.2} s simulated in {wall:.2} s ({:.0}x real time) -> {}",
         sc.name,
         simulated / wall,
         out.display(),
-        if stopped {
-            format!(
-                " (interrupted: the first {simulated:.3} of {} s, file finished)",
-                sc.duration
-            )
-        } else {
-            String::new()
-        }
     ));
     Ok(
-        serde_json::json!({"scenario": sc.name, "out": out.display().to_string(), "simulated_s": simulated, "wall_s": wall, "interrupted": stopped}),
+        serde_json::json!({"scenario": sc.name, "out": out.display().to_string(), "simulated_s": simulated, "wall_s": wall}),
     )
 }
 

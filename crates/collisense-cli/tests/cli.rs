@@ -307,6 +307,36 @@ fn replay_rebuilds_the_tool_and_the_rigid_model_of_a_simulated_recording() {
     }
 }
 
+/// A recording that cannot be written (here a full disk: a link to /dev/full) is a runtime
+/// failure, exit 1, and the message gives the system's reason (it used to be exit 2, as if the
+/// input were bad, with the reason dropped).
+#[test]
+fn a_write_failure_exits_1_with_its_cause() {
+    if !Path::new("/dev/full").exists() {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let full = dir.path().join("full.mcap");
+    std::os::unix::fs::symlink("/dev/full", &full).expect("symlink");
+    let o = bin()
+        .args([
+            "--quiet",
+            "simulate",
+            "--scenario",
+            "fig10_head_impact",
+            "--out",
+        ])
+        .arg(&full)
+        .output()
+        .expect("run");
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(
+        e.contains("full.mcap") && e.contains("No space left on device"),
+        "{e}"
+    );
+}
+
 #[test]
 fn bad_input_exits_2_with_one_line() {
     let out = bin()
@@ -387,7 +417,7 @@ fn bad_input_exits_2_with_one_line() {
 
 /// Starts a long recording, signals it after `after`, and reads what is left; with how long
 /// it ran and how long it took to exit once signalled.
-fn killed(signal: &str, after: Duration) -> (collisense_log::Recording, f64, f64) {
+fn killed(signal: &str, after: Duration) -> (collisense_log::Recording, f64, f64, Option<i32>) {
     let dir = tempfile::tempdir().expect("tmp");
     let sc = scenario_with(dir.path(), 600.0);
     let out = dir.path().join("long.mcap");
@@ -408,7 +438,7 @@ fn killed(signal: &str, after: Duration) -> (collisense_log::Recording, f64, f64
         .expect("kill");
     assert!(status.success());
     let signalled = Instant::now();
-    let _ = child.wait();
+    let code = child.wait().expect("wait").code();
     let exit_s = signalled.elapsed().as_secs_f64();
     let ran = t0.elapsed().as_secs_f64();
     let rec = collisense_log::read(&out).unwrap_or_else(|e| panic!("{signal}: {e}"));
@@ -430,14 +460,16 @@ fn killed(signal: &str, after: Duration) -> (collisense_log::Recording, f64, f64
     );
     // Keep the directory alive until read.
     drop(dir);
-    (rec, ran, exit_s)
+    (rec, ran, exit_s, code)
 }
 
 #[test]
 fn a_recording_survives_sigint_sigterm_and_sigkill() {
     for sig in ["INT", "TERM"] {
-        let (rec, _, exit_s) = killed(sig, Duration::from_millis(2500));
+        let (rec, _, exit_s, code) = killed(sig, Duration::from_millis(2500));
         assert!(!rec.truncated, "SIG{sig}: the file is finished");
+        // Stopped, not done: 130, as `demo` and `latency` say (it used to be 0).
+        assert_eq!(code, Some(130), "SIG{sig}");
         // The simulation itself stops (it used to run on to the end of its 600 s, some 15 s
         // of computing, with nothing recorded): a few samples and the file's end.
         println!("SIG{sig}: exited {exit_s:.2} s after the signal");
@@ -451,7 +483,7 @@ fn a_recording_survives_sigint_sigterm_and_sigkill() {
             rec.joint_states.len()
         );
     }
-    let (rec, ran, _) = killed("KILL", Duration::from_millis(3500));
+    let (rec, ran, _, _) = killed("KILL", Duration::from_millis(3500));
     assert!(rec.truncated, "SIGKILL leaves an unfinished file");
     // Chunks are finished at least every second: at least ran - 1 s of output survives. The
     // simulation runs at about 40x real time, so even 10x makes this a low bar.

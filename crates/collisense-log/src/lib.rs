@@ -34,6 +34,14 @@ pub enum LogError {
         /// What failed.
         message: String,
     },
+    /// Writing a recording failed (a full disk, a closed pipe): not the input's fault.
+    #[error("{file}: {message}")]
+    Write {
+        /// File.
+        file: String,
+        /// What failed, with its causes.
+        message: String,
+    },
     /// The MCAP container is broken.
     #[error("{file}: not a readable MCAP file: {message}")]
     Mcap {
@@ -182,6 +190,21 @@ fn io(file: &str, e: impl std::fmt::Display) -> LogError {
     }
 }
 
+/// A failure to write `file`, with every cause (the MCAP writer's "I/O error from writing"
+/// alone hid the "No space left on device" beneath it).
+fn written(file: &str, e: impl std::error::Error) -> LogError {
+    let mut message = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        message = format!("{message}: {c}");
+        cause = c.source();
+    }
+    LogError::Write {
+        file: file.to_owned(),
+        message,
+    }
+}
+
 impl Recorder<BufWriter<File>> {
     /// Creates `path` for a robot with these joint names.
     pub fn create(
@@ -190,7 +213,10 @@ impl Recorder<BufWriter<File>> {
         options: &RecordOptions,
     ) -> Result<Self, LogError> {
         let file = path.display().to_string();
-        let f = File::create(path).map_err(|e| io(&file, format!("cannot create: {e}")))?;
+        let f = File::create(path).map_err(|e| LogError::Write {
+            file: file.clone(),
+            message: format!("cannot create: {e}"),
+        })?;
         Recorder::new(BufWriter::new(f), &file, joint_names, options)
     }
 }
@@ -214,7 +240,7 @@ impl<W: Write + Seek> Recorder<W> {
             .library(concat!("collisense ", env!("CARGO_PKG_VERSION")))
             .chunk_size(Some(CHUNK_SIZE as u64))
             .create(w)
-            .map_err(|e| io(file, e))?;
+            .map_err(|e| written(file, e))?;
         let mut meta = BTreeMap::new();
         meta.insert(
             "joint_names".to_owned(),
@@ -246,10 +272,10 @@ impl<W: Write + Seek> Recorder<W> {
          -> Result<u16, LogError> {
             let s = writer
                 .add_schema(name, schema_encoding, schema.as_bytes())
-                .map_err(|e| io(file, e))?;
+                .map_err(|e| written(file, e))?;
             writer
                 .add_channel(s, topic, encoding, meta)
-                .map_err(|e| io(file, e))
+                .map_err(|e| written(file, e))
         };
         let joint_state = add(js_schema, js_text, JOINT_STATE, js_encoding, &meta)?;
         let ground_truth = add(
@@ -273,19 +299,19 @@ impl<W: Write + Seek> Recorder<W> {
                     "ros2msg",
                     ros2::JOINT_STATE_SCHEMA.as_bytes(),
                 )
-                .map_err(|e| io(file, e))?;
+                .map_err(|e| written(file, e))?;
             let ws = writer
                 .add_schema(
                     "geometry_msgs/msg/WrenchStamped",
                     "ros2msg",
                     ros2::WRENCH_STAMPED_SCHEMA.as_bytes(),
                 )
-                .map_err(|e| io(file, e))?;
+                .map_err(|e| written(file, e))?;
             (
                 Some(
                     writer
                         .add_channel(js, ROS2_JOINT_STATES, "cdr", &BTreeMap::new())
-                        .map_err(|e| io(file, e))?,
+                        .map_err(|e| written(file, e))?,
                 ),
                 Some(ws),
             )
@@ -327,7 +353,7 @@ impl<W: Write + Seek> Recorder<W> {
         let header = self.header(channel, t);
         self.writer
             .write_to_known_channel(&header, data)
-            .map_err(|e| io(&self.file, e))?;
+            .map_err(|e| written(&self.file, e))?;
         self.flush_if_due()
     }
 
@@ -344,15 +370,15 @@ impl<W: Write + Seek> Recorder<W> {
             return Ok(());
         }
         // Close the chunk of other messages, write the joint states, close their chunk.
-        self.writer.flush().map_err(|e| io(&self.file, e))?;
+        self.writer.flush().map_err(|e| written(&self.file, e))?;
         // Taken first: after a failed write nothing is written twice.
         self.pending_bytes = 0;
         for (header, data) in std::mem::take(&mut self.pending) {
             self.writer
                 .write_to_known_channel(&header, &data)
-                .map_err(|e| io(&self.file, e))?;
+                .map_err(|e| written(&self.file, e))?;
         }
-        self.writer.flush().map_err(|e| io(&self.file, e))
+        self.writer.flush().map_err(|e| written(&self.file, e))
     }
 
     fn monitor_channel(&mut self, name: &str) -> Result<u16, LogError> {
@@ -366,7 +392,7 @@ impl<W: Write + Seek> Recorder<W> {
                 "jsonschema",
                 monitor_schema().as_bytes(),
             )
-            .map_err(|e| io(&self.file, e))?;
+            .map_err(|e| written(&self.file, e))?;
         let mut meta = BTreeMap::new();
         meta.insert(
             "joint_names".to_owned(),
@@ -375,7 +401,7 @@ impl<W: Write + Seek> Recorder<W> {
         let c = self
             .writer
             .add_channel(s, &format!("{MONITOR_PREFIX}{name}"), "json", &meta)
-            .map_err(|e| io(&self.file, e))?;
+            .map_err(|e| written(&self.file, e))?;
         self.monitors.insert(name.to_owned(), c);
         Ok(c)
     }
@@ -385,7 +411,7 @@ impl<W: Write + Seek> Recorder<W> {
         let data = if self.joint_state_cdr {
             ros2::encode_collisense_joint_state(m)
         } else {
-            serde_json::to_vec(m).map_err(|e| io(&self.file, e))?
+            serde_json::to_vec(m).map_err(|e| written(&self.file, e))?
         };
         let header = self.header(self.joint_state, m.timestamp);
         self.pending_bytes += data.len();
@@ -415,7 +441,7 @@ impl<W: Write + Seek> Recorder<W> {
     /// Writes a monitor output on `/monitor/<name>`.
     pub fn monitor(&mut self, name: &str, m: &MonitorMsg) -> Result<(), LogError> {
         let c = self.monitor_channel(name)?;
-        let data = serde_json::to_vec(m).map_err(|e| io(&self.file, e))?;
+        let data = serde_json::to_vec(m).map_err(|e| written(&self.file, e))?;
         self.put(c, m.timestamp, &data)?;
         if let (Some(schema), Some(w)) = (self.ros2_wrench_schema, &m.wrench) {
             let c = match self.ros2_wrenches.get(name) {
@@ -424,7 +450,7 @@ impl<W: Write + Seek> Recorder<W> {
                     let c = self
                         .writer
                         .add_channel(schema, &format!("/wrench/{name}"), "cdr", &BTreeMap::new())
-                        .map_err(|e| io(&self.file, e))?;
+                        .map_err(|e| written(&self.file, e))?;
                     self.ros2_wrenches.insert(name.to_owned(), c);
                     c
                 }
@@ -437,20 +463,20 @@ impl<W: Write + Seek> Recorder<W> {
 
     /// Writes the ground truth of a sample.
     pub fn ground_truth(&mut self, m: &GroundTruthMsg) -> Result<(), LogError> {
-        let data = serde_json::to_vec(m).map_err(|e| io(&self.file, e))?;
+        let data = serde_json::to_vec(m).map_err(|e| written(&self.file, e))?;
         self.put(self.ground_truth, m.timestamp, &data)
     }
 
     /// Writes an event.
     pub fn event(&mut self, m: &EventMsg) -> Result<(), LogError> {
-        let data = serde_json::to_vec(m).map_err(|e| io(&self.file, e))?;
+        let data = serde_json::to_vec(m).map_err(|e| written(&self.file, e))?;
         self.put(self.events, m.timestamp, &data)
     }
 
     /// Finishes the current chunk and flushes it to the file.
     pub fn flush(&mut self) -> Result<(), LogError> {
         self.write_pending()?;
-        self.writer.flush().map_err(|e| io(&self.file, e))?;
+        self.writer.flush().map_err(|e| written(&self.file, e))?;
         self.last_flush = Instant::now();
         Ok(())
     }
@@ -459,7 +485,7 @@ impl<W: Write + Seek> Recorder<W> {
     pub fn finish(mut self) -> Result<(), LogError> {
         self.finished = true;
         self.write_pending()?;
-        self.writer.finish().map_err(|e| io(&self.file, e))?;
+        self.writer.finish().map_err(|e| written(&self.file, e))?;
         Ok(())
     }
 }

@@ -771,6 +771,23 @@ impl<const N: usize> Monitor<N> {
     }
 }
 
+/// Refuses two monitors of one name: outputs, recordings and calibration files are keyed by
+/// name, so they would overwrite (or interleave with) each other.
+pub fn distinct_names(monitors: &[MonitorConfig], file: &str) -> Result<(), LoadError> {
+    for (i, c) in monitors.iter().enumerate() {
+        let name = c.label();
+        if monitors[..i].iter().any(|d| d.label() == name) {
+            return Err(LoadError::new(
+                file,
+                None,
+                format!("[[monitor]] #{}", i + 1),
+                format!("a second monitor named \"{name}\" (give each its own `name`)"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Builds every monitor of a file for `robot`.
 pub fn monitors_from_file<const N: usize>(
     robot: &Robot<N>,
@@ -780,19 +797,7 @@ pub fn monitors_from_file<const N: usize>(
     if f.monitor.is_empty() {
         return Err(LoadError::new(file, None, "", "no [[monitor]] table"));
     }
-    // Outputs, recordings and calibration files are keyed by name: two of one name would
-    // overwrite each other.
-    for (i, c) in f.monitor.iter().enumerate() {
-        let name = c.label();
-        if f.monitor[..i].iter().any(|d| d.label() == name) {
-            return Err(LoadError::new(
-                file,
-                None,
-                format!("[[monitor]] #{}", i + 1),
-                format!("a second monitor named \"{name}\" (give each its own `name`)"),
-            ));
-        }
-    }
+    distinct_names(&f.monitor, file)?;
     f.monitor
         .iter()
         .enumerate()

@@ -1361,6 +1361,7 @@ impl<const N: usize> Runner<N> {
             }
             None => choose_substeps(&true_model, &params, &q0, max_k, ts),
         };
+        collisense_model::monitors::distinct_names(&scenario.monitor, file)?;
         let monitors = scenario
             .monitor
             .iter()

@@ -1893,6 +1893,15 @@ fn scenario_errors_name_the_offending_key() {
             "[effects] delays",
             "no joint torque sensor",
         ),
+        // Two monitors of one name interleaved their outputs on one channel.
+        (
+            format!(
+                "{base}{ctl}[[monitor]]\nname = \"m\"\nmethod = \"momentum_observer\"\ngain = 25.0\n\
+                 [[monitor]]\nname = \"m\"\nmethod = \"momentum_observer\"\ngain = 50.0\n"
+            ),
+            "[[monitor]] #2",
+            "a second monitor named \"m\"",
+        ),
     ];
     for (body, element, needle) in &cases {
         let e = load_error(body);
