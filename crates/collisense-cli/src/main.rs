@@ -682,6 +682,19 @@ fn replay(
                     .join(", ")
             )));
         }
+        // A calibration of more monitors than replayed is fine; a name that is none of them
+        // may be a typo that leaves a monitor without its thresholds, so it is said.
+        let labels: Vec<String> = cfg.monitor.iter().map(|m| m.label()).collect();
+        for k in cal.thresholds.keys().chain(cal.friction_correction.keys()) {
+            if !labels.contains(k) {
+                eprintln!(
+                    "collisense: warning: {}: \"{k}\" is no monitor of {} ({}); not used",
+                    t.display(),
+                    monitors.display(),
+                    labels.join(", ")
+                );
+            }
+        }
     }
     let mut mons = collisense_model::monitors::monitors_from_file(
         &robot,
@@ -779,7 +792,7 @@ fn replay(
         ui.say(&format!("  {n:<28} {verdict}"));
     }
     Ok(
-        serde_json::json!({"samples": samples, "monitors": names, "setup_s": setup_s, "wall_s": wall, "samples_per_s": rate, "refused": refused, "detections": detections, "truncated": rec.truncated}),
+        serde_json::json!({"samples": samples, "monitors": names, "detecting": detecting, "setup_s": setup_s, "wall_s": wall, "samples_per_s": rate, "refused": refused, "detections": detections, "truncated": rec.truncated}),
     )
 }
 

@@ -1036,6 +1036,39 @@ fn replay_and_calibrate_say_what_they_could_not_do() {
         energy.ends_with("no collision") || energy.contains("collision at"),
         "{out}"
     );
+    // A calibration key that names none of the monitors (a typo) is said, not passed over;
+    // --json tells a monitor without thresholds from one that detected nothing.
+    let typo = d.join("typo.toml");
+    let text = std::fs::read_to_string(&cal).expect("cal");
+    std::fs::write(
+        &typo,
+        text.replace("[thresholds]\nenergy", "[thresholds]\nenergi"),
+    )
+    .expect("write");
+    assert!(
+        std::fs::read_to_string(&typo).unwrap().contains("energi"),
+        "{text}"
+    );
+    let o = run(&[
+        "--json".as_ref(),
+        "replay".as_ref(),
+        &os(&rec),
+        "--monitors".as_ref(),
+        &os(&monitors),
+        "--thresholds".as_ref(),
+        &os(&typo),
+    ]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    assert!(e.contains("\"energi\" is no monitor of"), "{e}");
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let i = v["monitors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|m| m == "energy")
+        .unwrap();
+    assert_eq!(v["detecting"][i], false, "{v}");
     // 3. The same motion recorded as another robot's: not calibrated with the first.
     let before = collisense_log::read(&rec).expect("recording");
     let other = d.join("other.mcap");
