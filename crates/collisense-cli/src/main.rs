@@ -442,6 +442,43 @@ fn play(
 /// The exit status of a run stopped by SIGINT / SIGTERM (128 + SIGINT).
 const INTERRUPTED: u8 = 130;
 
+/// Refuses, before any work, an output directory that cannot be one: an existing file, or a
+/// path under a file (`run.mcap/x`).
+pub(crate) fn output_dir(dir: &Path) -> Result<(), Failure> {
+    match dir.ancestors().find(|a| a.exists()) {
+        Some(a) if !a.is_dir() && a == dir => Err(usage(format!(
+            "{}: is a file, not a directory",
+            dir.display()
+        ))),
+        Some(a) if !a.is_dir() => Err(usage(format!(
+            "{}: {} is a file, not a directory",
+            dir.display(),
+            a.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// Refuses, before any work, an output file that cannot be written where it is asked: a
+/// directory, or a file in a directory that does not exist.
+fn output_file(path: &Path) -> Result<(), Failure> {
+    if path.is_dir() {
+        return Err(usage(format!("{}: is a directory", path.display())));
+    }
+    let parent = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !parent.is_dir() {
+        return Err(usage(format!(
+            "{}: no directory {} to write it in",
+            path.display(),
+            parent.display()
+        )));
+    }
+    Ok(())
+}
+
 /// Refuses an output that is one of the inputs: it would be truncated before it is read.
 fn distinct_output(out: &Path, inputs: &[&Path]) -> Result<(), Failure> {
     let Ok(o) = out.canonicalize() else {
@@ -466,6 +503,7 @@ fn simulate(
     compression: CompressionArg,
     joint_states: JointStatesArg,
 ) -> Result<serde_json::Value, Failure> {
+    output_file(out)?;
     let (sc, robot, file) = load_scenario(scenario)?;
     let mut runner = Runner::new(&sc, robot.clone(), &file)?;
     let options = RecordOptions {
@@ -649,6 +687,9 @@ fn replay(
     out: Option<&Path>,
     joint_states: JointStatesArg,
 ) -> Result<serde_json::Value, Failure> {
+    if let Some(o) = out {
+        output_file(o)?;
+    }
     let t0 = Instant::now();
     let mut states = collisense_log::JointStateStream::open(input)?;
     let rec = states.info.clone();
@@ -940,6 +981,7 @@ fn calibrate(
             "--margin must be finite and >= 0, got {margin}"
         )));
     }
+    output_file(out)?;
     let mut all_inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
     all_inputs.extend(monitors);
     distinct_output(out, &all_inputs)?;
@@ -1123,6 +1165,7 @@ fn figures(ui: &Ui, out: &Path, only: &[String]) -> Result<serde_json::Value, Fa
                 .join(", ")
         )));
     }
+    output_dir(out)?;
     let todo: Vec<_> = experiments::ALL
         .iter()
         .filter(|(id, _)| only.is_empty() || only.contains(id))
@@ -1178,6 +1221,7 @@ fn figures(ui: &Ui, out: &Path, only: &[String]) -> Result<serde_json::Value, Fa
 
 /// The demo: calibrate on the collision-free motion, then the head hit, every monitor.
 fn demo(ui: &Ui, out: &Path) -> Result<serde_json::Value, Failure> {
+    output_dir(out)?;
     std::fs::create_dir_all(out).map_err(|e| runtime(format!("{}: {e}", out.display())))?;
     let mut sc = assets::scenario("demo")?;
     let robot = assets::scenario_robot::<N>(&sc)?;

@@ -317,6 +317,9 @@ pub fn latency(
     rate_seconds: f64,
     out: Option<&Path>,
 ) -> Result<serde_json::Value, Failure> {
+    if let Some(dir) = out {
+        crate::output_dir(dir)?;
+    }
     let ok = |x: f64| x.is_finite() && x > 0.0;
     if !(ok(seconds) && ok(rate) && ok(rate_seconds) && rates.iter().all(|r| ok(*r))) {
         return Err(usage(

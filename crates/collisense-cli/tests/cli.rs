@@ -385,6 +385,42 @@ fn bad_input_exits_2_with_one_line() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no experiment \"fig99\""));
     assert!(!figs.exists(), "nothing written");
+    // Outputs that cannot be written where asked are refused before any work (latency used
+    // to run all its measurements first): a directory under a file, a file in no directory.
+    let file = dir.path().join("a_file");
+    std::fs::write(&file, "x").expect("write");
+    let config = repo().join("assets/service/lwr4_demo.toml");
+    for args in [
+        vec![
+            "latency",
+            "--config",
+            config.to_str().unwrap(),
+            "--out",
+            "a_file/x",
+        ],
+        vec!["demo", "--out", "a_file"],
+        vec![
+            "simulate",
+            "--scenario",
+            "fig10_head_impact",
+            "--out",
+            "nowhere/x.mcap",
+        ],
+        vec!["calibrate", "x.mcap", "--out", "nowhere/c.toml"],
+    ] {
+        let out = bin()
+            .current_dir(dir.path())
+            .arg("--quiet")
+            .args(&args)
+            .output()
+            .expect("run");
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {e}");
+        assert!(
+            e.contains("is a file, not a directory") || e.contains("no directory nowhere"),
+            "{args:?}: {e}"
+        );
+    }
     // The service name is checked as the configuration file's is.
     let out = bin()
         .args(["serve", "--config"])
