@@ -213,7 +213,7 @@ class DirectEstimation:
     """Direct estimation (31): tau_ext = M qdd + C qd + g - tau, qdd measured or differentiated."""
 
     def __init__(self, model: Model, dt: float, torque: _Torque = "motor", cutoff_hz: float | None = None) -> None:
-        """cutoff_hz=None: qdd is measured (required); otherwise qd is differentiated and filtered."""
+        """cutoff_hz=None: qdd is measured (required); otherwise qd is differentiated and filtered (a qdd given is refused)."""
     @property
     def measured_qdd(self) -> bool:
         """True when qdd is measured (an input of step and run), False when qd is differentiated."""

@@ -1029,6 +1029,11 @@ def test_direct_estimation_first_samples_are_not_a_false_torque(lwr):
         assert np.abs(mu).max() < 1e-9, (cutoff, np.abs(mu).max())
         est.reset()
         assert np.array_equal(est.run(q, qd, tau, t=t), mu), "reset starts over"
+        # A measured qdd it does not read is refused, not silently dropped.
+        with pytest.raises(ValueError, match="qdd: this DirectEstimation differentiates qd"):
+            est.run(q, qd, tau, t=t, qdd=np.tile(qdd, (len(t), 1)))
+        with pytest.raises(ValueError, match="qdd: this DirectEstimation differentiates qd"):
+            est.step(q[0], qd[0], tau[0], t=1.0, qdd=qdd)
 
 
 def test_monitors_refuse_steps_too_short_to_divide_by_and_absurd_gains(lwr):

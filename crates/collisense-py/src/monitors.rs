@@ -376,6 +376,9 @@ pub(crate) struct Core<M> {
     pub inner: M,
     /// (field, argument name, optional)
     pub fields: Vec<(Field, &'static str, bool)>,
+    /// An argument (by field index) this configuration does not read, with why: given, it is
+    /// refused rather than silently dropped.
+    pub unread: Option<(usize, &'static str)>,
     pub clock: Clock,
 }
 
@@ -389,6 +392,16 @@ impl<M: StepCore> Core<M> {
         self.clock.last = None;
     }
 
+    /// Refuses the argument this configuration does not read, if it is given.
+    fn refuse_unread(&self, args: &[Option<&Bound<'_, PyAny>>]) -> PyResult<()> {
+        match self.unread {
+            Some((i, why)) if args.get(i).copied().flatten().is_some_and(|a| !a.is_none()) => Err(
+                PyValueError::new_err(format!("{}: {why}", self.fields[i].1)),
+            ),
+            _ => Ok(()),
+        }
+    }
+
     pub fn step(
         &mut self,
         args: &[Option<&Bound<'_, PyAny>>],
@@ -396,6 +409,7 @@ impl<M: StepCore> Core<M> {
     ) -> PyResult<JointVector<MAX>> {
         let pm = self.model.get();
         let n = pm.n();
+        self.refuse_unread(args)?;
         let t = self.clock.next(t)?;
         let mut s = JointState {
             t,
@@ -425,6 +439,7 @@ impl<M: StepCore> Core<M> {
         t: Option<&Bound<'_, PyAny>>,
         out_cols: usize,
     ) -> PyResult<(usize, Vec<f64>)> {
+        self.refuse_unread(args)?;
         let pm = self.model.get();
         let n = pm.n();
         let mut inputs = Vec::new();
@@ -536,6 +551,7 @@ fn core<M>(
         model,
         inner,
         fields,
+        unread: None,
         clock: Clock::new(dt)?,
     })
 }
@@ -731,9 +747,15 @@ impl PyDirectEstimation {
             (Field::Qdd, "qdd", cutoff_hz.is_some()),
             (Field::TauF, "tau_f", true),
         ];
-        Ok(Self {
-            core: core(model, inner, fields, dt)?,
-        })
+        let mut core = core(model, inner, fields, dt)?;
+        if cutoff_hz.is_some() {
+            core.unread = Some((
+                3,
+                "this DirectEstimation differentiates qd (cutoff_hz is set) and reads no qdd; \
+                 leave qdd out, or use cutoff_hz=None to take the measured one",
+            ));
+        }
+        Ok(Self { core })
     }
 
     /// True when qdd is measured (an input of step and run), False when qd is differentiated.
