@@ -315,6 +315,15 @@ fn load_scenario(arg: &str) -> Result<(Scenario, Robot<N>, String), Failure> {
         let sc = Scenario::from_file(path)?;
         let base = path.parent().unwrap_or(Path::new("."));
         let (urdf, profile) = sc.robot_paths(base);
+        if !urdf.is_file() {
+            // Relative to the scenario's directory: a copied scenario loses its robot.
+            return Err(usage(format!(
+                "{}: robot = \"{}\": no file {}",
+                path.display(),
+                sc.robot,
+                urdf.display()
+            )));
+        }
         let robot = Robot::<N>::from_urdf(&urdf, profile.exists().then_some(profile.as_path()))?;
         Ok((sc, robot, path.display().to_string()))
     } else if arg.ends_with(".toml") {
@@ -565,6 +574,7 @@ fn monitors_config(path: &Path) -> Result<MonitorsFile, Failure> {
 }
 
 fn replay_robot(
+    input: &Path,
     robot: Option<&Path>,
     profile: Option<&Path>,
     rec: &collisense_log::Recording,
@@ -603,9 +613,10 @@ fn replay_robot(
             }
         }
         (None, None) => {
-            return Err(usage(
-                "this recording does not carry its robot: pass --robot URDF",
-            ));
+            return Err(usage(format!(
+                "{}: this recording does not carry its robot: pass --robot URDF",
+                input.display()
+            )));
         }
     };
     Ok(r)
@@ -701,7 +712,7 @@ fn replay(
         )));
     }
     let robot_arg = robot;
-    let robot = replay_robot(robot, profile, &rec)?;
+    let robot = replay_robot(input, robot, profile, &rec)?;
     // The robot's joints, in its order, whatever order the recording keeps them in.
     states.select_joints(&robot.joint_names)?;
     let mut cfg = monitors_config(monitors)?;
@@ -855,7 +866,7 @@ fn monitors_for(
     Failure,
 > {
     let mut states = collisense_log::JointStateStream::open(input)?;
-    let robot = replay_robot(robot, None, &states.info)?;
+    let robot = replay_robot(input, robot, None, &states.info)?;
     states.select_joints(&robot.joint_names)?;
     let mut cfg = monitors_config(cfg_path)?;
     for m in &mut cfg.monitor {

@@ -385,6 +385,26 @@ fn bad_input_exits_2_with_one_line() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no experiment \"fig99\""));
     assert!(!figs.exists(), "nothing written");
+    // A scenario copied away from its robot names itself, its `robot` key and the path it
+    // looked at (it said only "../robots/lwr4.urdf: cannot read").
+    let copied = dir.path().join("copied.toml");
+    std::fs::copy(
+        repo().join("assets/scenarios/fig10_head_impact.toml"),
+        &copied,
+    )
+    .expect("copy");
+    let out = bin()
+        .args(["simulate", "--scenario"])
+        .arg(&copied)
+        .args(["--out", "/tmp/x.mcap"])
+        .output()
+        .expect("run");
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("copied.toml: robot = \"../robots/lwr4.urdf\": no file"),
+        "{e}"
+    );
     // Outputs that cannot be written where asked are refused before any work (latency used
     // to run all its measurements first): a directory under a file, a file in no directory.
     let file = dir.path().join("a_file");
