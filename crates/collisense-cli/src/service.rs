@@ -76,9 +76,15 @@ pub fn serve(
             eprintln!("collisense serve: {s}");
         }
     };
+    let json = ui.json;
     let mut ready = |n: &Names| {
-        // One line on stdout for whoever started us: the services exist now.
-        crate::out(&format!("ready {}", n.joint_state));
+        // One line on stdout for whoever started us: the services exist now. With --json it
+        // is a JSON object too, so stdout stays a stream of JSON values (the summary follows).
+        if json {
+            crate::out(&serde_json::json!({ "ready": n.joint_state }).to_string());
+        } else {
+            crate::out(&format!("ready {}", n.joint_state));
+        }
     };
     let mode = if echo { Mode::Echo } else { Mode::Monitor };
     let s = serve::run(&cfg, &file, mode, &stop, &mut ready, &mut log).map_err(|e| match e {
@@ -124,6 +130,15 @@ pub fn robot(
 ) -> Result<serde_json::Value, Failure> {
     if !(speed.is_finite() && speed > 0.0) {
         return Err(usage(format!("--speed: must be > 0, got {speed}")));
+    }
+    if !(wait_s.is_finite() && wait_s >= 0.0) {
+        return Err(usage(format!(
+            "--wait: must be finite and >= 0 s, got {wait_s}"
+        )));
+    }
+    // The rule `serve` holds its --service to, so the two always meet.
+    if service.is_empty() || service.len() > 200 {
+        return Err(usage("--service: 1 to 200 characters"));
     }
     let (sc, robot, file) = load_scenario(scenario)?;
     let mut runner = Runner::new(&sc, robot.clone(), &file)?;
@@ -269,7 +284,9 @@ impl ServeChild {
         stdout
             .read_line(&mut line)
             .map_err(|e| runtime(e.to_string()))?;
-        if !line.starts_with("ready") {
+        let ready = serde_json::from_str::<serde_json::Value>(&line)
+            .is_ok_and(|v| v.get("ready").is_some());
+        if !ready {
             let _ = child.kill();
             return Err(runtime(format!("serve did not start: {line:?}")));
         }

@@ -385,6 +385,17 @@ fn bad_input_exits_2_with_one_line() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no experiment \"fig99\""));
     assert!(!figs.exists(), "nothing written");
+    // `robot` holds --service to the rule `serve` does, and --wait to a finite time (nan
+    // was taken as 0, inf waited for ever).
+    for (flag, value) in [("--service", ""), ("--wait", "nan"), ("--wait", "inf")] {
+        let out = bin()
+            .args(["robot", "--scenario", "fig10_head_impact", flag, value])
+            .output()
+            .expect("run");
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}: {e}");
+        assert!(e.contains(flag), "{flag} {value}: {e}");
+    }
     // A scenario copied away from its robot names itself, its `robot` key and the path it
     // looked at (it said only "../robots/lwr4.urdf: cannot read").
     let copied = dir.path().join("copied.toml");

@@ -46,8 +46,9 @@ fn start_serve(service: &str, dir: &Path, extra: &[&str]) -> Serve {
     BufReader::new(child.stdout.as_mut().unwrap())
         .read_line(&mut line)
         .unwrap();
+    // With --json the ready line is JSON like the summary after it: stdout is a JSON stream.
     assert!(
-        line.starts_with("ready"),
+        serde_json::from_str::<serde_json::Value>(&line).is_ok_and(|v| v["ready"].is_string()),
         "serve said {line:?}; stderr: {}",
         std::fs::read_to_string(&stderr).unwrap_or_default()
     );
@@ -517,7 +518,7 @@ fn serve_no_record_leaves_the_configured_recording_alone() {
     let mut out = BufReader::new(child.stdout.take().unwrap());
     let mut line = String::new();
     out.read_line(&mut line).unwrap();
-    assert!(line.starts_with("ready"), "{line:?}");
+    assert!(line.starts_with("{\"ready\":"), "{line:?}");
     terminate(&mut child);
     assert!(child.wait().unwrap().success());
     let mut rest = String::new();
