@@ -170,13 +170,17 @@ pub fn high_pass_residual<'py>(
     let v = arr.as_array();
     let (rows, n) = v.dim();
     let g = gain_vector(gain, "gain", n)?;
-    let mut hp = HighPassResidual::<MAX>::new();
-    let mut out = vec![0.0; rows * n];
-    for t in 0..rows {
-        let row = JointVector::<MAX>::from_fn(|i, _| if i < n { v[(t, i)] } else { 0.0 });
-        let r = hp.step(n, &row, &g, dt);
-        out[t * n..(t + 1) * n].copy_from_slice(&r.as_slice()[..n]);
-    }
+    // A batch: the GIL is released while it runs.
+    let out = py.detach(|| {
+        let mut hp = HighPassResidual::<MAX>::new();
+        let mut out = vec![0.0; rows * n];
+        for t in 0..rows {
+            let row = JointVector::<MAX>::from_fn(|i, _| if i < n { v[(t, i)] } else { 0.0 });
+            let r = hp.step(n, &row, &g, dt);
+            out[t * n..(t + 1) * n].copy_from_slice(&r.as_slice()[..n]);
+        }
+        out
+    });
     Ok(to_py_array2(py, rows, n, |i, j| out[i * n + j]))
 }
 
@@ -228,13 +232,17 @@ pub fn filter_signal<'py>(
     let arr = matrix_any(x, "x")?;
     let v = arr.as_array();
     let (rows, n) = v.dim();
-    let mut f = FirstOrderFilter::<MAX>::new(kind, cutoff_hz);
-    let mut out = vec![0.0; rows * n];
-    for t in 0..rows {
-        let row = JointVector::<MAX>::from_fn(|i, _| if i < n { v[(t, i)] } else { 0.0 });
-        let r = f.step(n, &row, dt);
-        out[t * n..(t + 1) * n].copy_from_slice(&r.as_slice()[..n]);
-    }
+    // A batch: the GIL is released while it runs.
+    let out = py.detach(|| {
+        let mut f = FirstOrderFilter::<MAX>::new(kind, cutoff_hz);
+        let mut out = vec![0.0; rows * n];
+        for t in 0..rows {
+            let row = JointVector::<MAX>::from_fn(|i, _| if i < n { v[(t, i)] } else { 0.0 });
+            let r = f.step(n, &row, dt);
+            out[t * n..(t + 1) * n].copy_from_slice(&r.as_slice()[..n]);
+        }
+        out
+    });
     Ok(to_py_array2(py, rows, n, |i, j| out[i * n + j]))
 }
 
@@ -417,24 +425,29 @@ impl PyDetector {
         };
         let qd = qd.map(|a| checked(a, "qd")).transpose()?;
         let qdd = qdd.map(|a| checked(a, "qdd")).transpose()?;
-        let mut contact = Vec::with_capacity(rows);
-        let mut collision = Vec::with_capacity(rows);
-        let get = |a: &Option<numpy::PyReadonlyArray2<'py, f64>>, k: usize| -> JointVector<MAX> {
+        let (qd, qdd) = (
+            qd.as_ref().map(|a| a.as_array()),
+            qdd.as_ref().map(|a| a.as_array()),
+        );
+        let get = |a: &Option<numpy::ndarray::ArrayView2<'_, f64>>, k: usize| -> JointVector<MAX> {
             match a {
-                Some(a) => {
-                    JointVector::from_fn(|i, _| if i < n { a.as_array()[(k, i)] } else { 0.0 })
-                }
+                Some(a) => JointVector::from_fn(|i, _| if i < n { a[(k, i)] } else { 0.0 }),
                 None => JointVector::zeros(),
             }
         };
-        for k in 0..rows {
-            let row = JointVector::<MAX>::from_fn(|i, _| if i < n { mv[(k, i)] } else { 0.0 });
-            let d = self
-                .inner
-                .step(times.as_array()[k], &row, &get(&qd, k), &get(&qdd, k));
-            contact.push(d.contact);
-            collision.push(d.collision);
-        }
+        // A batch: the GIL is released while it runs.
+        let inner = &mut self.inner;
+        let (contact, collision) = py.detach(|| {
+            let mut contact = Vec::with_capacity(rows);
+            let mut collision = Vec::with_capacity(rows);
+            for k in 0..rows {
+                let row = JointVector::<MAX>::from_fn(|i, _| if i < n { mv[(k, i)] } else { 0.0 });
+                let d = inner.step(tv[k], &row, &get(&qd, k), &get(&qdd, k));
+                contact.push(d.contact);
+                collision.push(d.collision);
+            }
+            (contact, collision)
+        });
         if let Some(&t) = tv.last() {
             self.last_t = Some(t);
         }
@@ -711,33 +724,36 @@ pub fn estimate_payload<'py>(
     let rows = qa.as_array().dim().0;
     let ma = matrix_2d(mu, "mu", Some(rows), n)?;
     let (body, sensor) = body_of(model, link)?;
-    let mut est = PayloadEstimator::new(*model.robot.model.gravity());
-    let mut ws = model.ws()?;
-    let cfg = DampingConfig::default();
-    for k in 0..rows {
-        let qk =
-            JointVector::<MAX>::from_fn(|i, _| if i < n { qa.as_array()[(k, i)] } else { 0.0 });
-        let mk =
-            JointVector::<MAX>::from_fn(|i, _| if i < n { ma.as_array()[(k, i)] } else { 0.0 });
-        if (0..n).any(|i| !qk[i].is_finite() || !mk[i].is_finite()) {
-            return Err(PyValueError::new_err(format!(
-                "row {k}: q and mu must be finite"
-            )));
+    let (qv, mv) = (qa.as_array(), ma.as_array());
+    // A batch: the GIL is released while it runs.
+    let est = py.detach(|| -> PyResult<PayloadEstimator> {
+        let mut est = PayloadEstimator::new(*model.robot.model.gravity());
+        let mut ws = model.ws_detached();
+        let cfg = DampingConfig::default();
+        for k in 0..rows {
+            let qk = JointVector::<MAX>::from_fn(|i, _| if i < n { qv[(k, i)] } else { 0.0 });
+            let mk = JointVector::<MAX>::from_fn(|i, _| if i < n { mv[(k, i)] } else { 0.0 });
+            if (0..n).any(|i| !qk[i].is_finite() || !mk[i].is_finite()) {
+                return Err(PyValueError::new_err(format!(
+                    "row {k}: q and mu must be finite"
+                )));
+            }
+            let (w, _) = ident::virtual_wrist_sensor(
+                &model.robot.model,
+                &mut ws,
+                &qk,
+                body,
+                &sensor,
+                &mk,
+                None,
+                &cfg,
+            )
+            .map_err(sample_err)?;
+            let rot = ws.body_poses()[body].rot * sensor.rot;
+            est.add(&w, &rot);
         }
-        let (w, _) = ident::virtual_wrist_sensor(
-            &model.robot.model,
-            &mut ws,
-            &qk,
-            body,
-            &sensor,
-            &mk,
-            None,
-            &cfg,
-        )
-        .map_err(sample_err)?;
-        let rot = ws.body_poses()[body].rot * sensor.rot;
-        est.add(&w, &rot);
-    }
+        Ok(est)
+    })?;
     let e = est
         .estimate()
         .ok_or_else(|| PyValueError::new_err("q: no samples"))?;
