@@ -38,7 +38,7 @@ fn in_place<'py, D: numpy::ndarray::Dimension>(
     use numpy::PyUntypedArrayMethods;
     let a: numpy::PyReadonlyArray<'py, f64, D> = obj.extract().ok()?;
     let size = core::mem::size_of::<f64>();
-    let aligned = (a.as_array().as_ptr() as usize).is_multiple_of(core::mem::align_of::<f64>());
+    let aligned = (a.as_array().as_ptr() as usize) % core::mem::align_of::<f64>() == 0;
     let whole = a.strides().iter().all(|&s| s % size as isize == 0);
     (aligned && whole).then_some(a)
 }
