@@ -123,6 +123,31 @@ fn simulated(dir: &Path, duration: f64) -> (PathBuf, PathBuf) {
     (rec, monitors)
 }
 
+/// `before`'s joint states written to `path` with the same robot, under the joint names
+/// `names`, each message passed through `edit` (with its index) on the way.
+fn rewritten(
+    path: &Path,
+    before: &collisense_log::Recording,
+    names: &[String],
+    edit: impl Fn(usize, &mut collisense_log::JointStateMsg),
+) {
+    let mut w = collisense_log::Recorder::create(
+        path,
+        names,
+        &collisense_log::RecordOptions {
+            robot: before.robot.clone(),
+            ..Default::default()
+        },
+    )
+    .expect("create");
+    for (k, m) in before.joint_states.iter().enumerate() {
+        let mut m = m.clone();
+        edit(k, &mut m);
+        w.joint_state(&m).expect("write");
+    }
+    w.finish().expect("finish");
+}
+
 #[test]
 fn simulate_record_replay_round_trip_is_bit_identical() {
     let dir = tempfile::tempdir().expect("tmp");
@@ -734,23 +759,11 @@ fn replay_and_calibrate_keep_their_inputs_and_every_sample() {
     assert_eq!(after.joint_states.len(), before.joint_states.len());
     // 2. Ten joint states out of the joint range: refused by both monitors, yet all in --out.
     let bad = d.join("bad.mcap");
-    let mut w = collisense_log::Recorder::create(
-        &bad,
-        &before.joint_names,
-        &collisense_log::RecordOptions {
-            robot: before.robot.clone(),
-            ..Default::default()
-        },
-    )
-    .expect("create");
-    for (k, m) in before.joint_states.iter().enumerate() {
-        let mut m = m.clone();
+    rewritten(&bad, &before, &before.joint_names, |k, m| {
         if (100..110).contains(&k) {
             m.q[0] = 10.0;
         }
-        w.joint_state(&m).expect("write");
-    }
-    w.finish().expect("finish");
+    });
     let out = d.join("replayed.mcap");
     let o = run(&[
         "--json".as_ref(),
@@ -854,23 +867,11 @@ fn replay_and_calibrate_take_the_robots_joints_in_any_recorded_order() {
     let before = collisense_log::read(&rec).expect("recording");
     // The joints reversed, a gripper joint in the middle; or the last joint dropped.
     let rewrite = |path: &Path, names: Vec<String>, order: &[Option<usize>]| {
-        let mut w = collisense_log::Recorder::create(
-            path,
-            &names,
-            &collisense_log::RecordOptions {
-                robot: before.robot.clone(),
-                ..Default::default()
-            },
-        )
-        .expect("create");
-        for m in &before.joint_states {
-            let mut m = m.clone();
+        rewritten(path, &before, &names, |_, m| {
             for v in m.arrays_mut() {
                 *v = order.iter().map(|o| o.map_or(0.04, |i| v[i])).collect();
             }
-            w.joint_state(&m).expect("write");
-        }
-        w.finish().expect("finish");
+        });
     };
     let n = before.joint_names.len();
     let mut names: Vec<String> = before.joint_names.iter().rev().cloned().collect();
@@ -968,23 +969,11 @@ fn samples_without_the_arrays_the_monitors_need_are_refused_not_zeroed() {
     let (rec, monitors) = simulated(d, 0.5);
     let before = collisense_log::read(&rec).expect("recording");
     let rewrite = |path: &Path, drop: &dyn Fn(usize) -> bool| {
-        let mut w = collisense_log::Recorder::create(
-            path,
-            &before.joint_names,
-            &collisense_log::RecordOptions {
-                robot: before.robot.clone(),
-                ..Default::default()
-            },
-        )
-        .expect("create");
-        for (k, m) in before.joint_states.iter().enumerate() {
-            let mut m = m.clone();
+        rewritten(path, &before, &before.joint_names, |k, m| {
             if drop(k) {
                 (m.tau_m, m.tau_j) = (Vec::new(), Vec::new());
             }
-            w.joint_state(&m).expect("write");
-        }
-        w.finish().expect("finish");
+        });
     };
     let none = d.join("no_torques.mcap");
     rewrite(&none, &|_| true);
