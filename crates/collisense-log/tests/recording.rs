@@ -160,6 +160,22 @@ fn foreign_file(
     w.finish().unwrap();
 }
 
+/// A ROS 2 bag: `sensor_msgs/msg/JointState` CDR messages (log time, data) on `topic`.
+fn ros_bag(path: &std::path::Path, topic: &str, messages: &[(u64, Vec<u8>)]) {
+    foreign_file(
+        path,
+        mcap::WriteOptions::new(),
+        topic,
+        (
+            "sensor_msgs/msg/JointState",
+            "ros2msg",
+            ros2::JOINT_STATE_SCHEMA.as_bytes(),
+        ),
+        "cdr",
+        messages,
+    );
+}
+
 #[test]
 fn a_recorder_writes_to_any_seekable_writer() {
     let mut g = Lcg(1);
@@ -510,18 +526,7 @@ fn a_ros2_only_file_reads_as_joint_states_and_mismatched_counts_are_named() {
                 (ns, encode_joint_state(*t, &names(n_names), q, q, q))
             })
             .collect();
-        foreign_file(
-            &path,
-            mcap::WriteOptions::new(),
-            "/robot/joint_states",
-            (
-                "sensor_msgs/msg/JointState",
-                "ros2msg",
-                ros2::JOINT_STATE_SCHEMA.as_bytes(),
-            ),
-            "cdr",
-            &messages,
-        );
+        ros_bag(&path, "/robot/joint_states", &messages);
     };
     let rows: Vec<(f64, Vec<f64>)> = (0..100)
         .map(|k| (10.0 + k as f64 * 1e-3, vec![k as f64 * 0.01; 3]))
@@ -563,18 +568,7 @@ fn arrays_a_bag_leaves_out_stay_absent_and_are_named() {
             )
         })
         .collect();
-    foreign_file(
-        &path,
-        mcap::WriteOptions::new(),
-        "/joint_states",
-        (
-            "sensor_msgs/msg/JointState",
-            "ros2msg",
-            ros2::JOINT_STATE_SCHEMA.as_bytes(),
-        ),
-        "cdr",
-        &messages,
-    );
+    ros_bag(&path, "/joint_states", &messages);
     let r = read(&path).unwrap();
     assert!(r.joint_states[0].tau_m.is_empty() && r.joint_states[0].tau_j.is_empty());
     let e = r.joint_states[0].to_joint_state::<3>(3).unwrap_err();
