@@ -199,8 +199,8 @@ enum Command {
         /// Rate of the latency runs [Hz].
         #[arg(long, default_value_t = 1000.0)]
         rate: f64,
-        /// Rates of the zero-loss ramp [Hz].
-        #[arg(long, value_delimiter = ',', default_values_t = service::default_rates())]
+        /// Rates of the zero-loss ramp [Hz] (`--rates 1000 2000` or `--rates 1000,2000`).
+        #[arg(long, num_args = 1.., value_delimiter = ',', default_values_t = service::default_rates())]
         rates: Vec<f64>,
         /// Seconds at each rate of the ramp.
         #[arg(long, default_value_t = 5.0)]

@@ -56,7 +56,7 @@ impl Transform {
     /// URDF `rpy` convention: `R = Rz(yaw) * Ry(pitch) * Rx(roll)` (fixed axes x, y, z).
     ///
     /// An angle within 1e-12 rad of a multiple of pi/2 is taken as that exact quarter turn:
-    /// URDFs print pi/2 with 13 to 17 digits (`1.5707963267949` is 3.4e-14 short), and an
+    /// URDFs print pi/2 with 13 to 17 digits (`1.5707963267949` is 3.4e-15 above pi/2), and an
     /// exact quarter turn keeps the rotation a signed permutation, whose zeros the dynamics
     /// exploit (see `canonical_frames`). The change is below the file's own precision.
     pub fn from_xyz_rpy(xyz: Vec3, rpy: Vec3) -> Self {
