@@ -323,6 +323,10 @@ fn row(s: &Stats, what: &str) -> String {
 /// The most samples one latency run may send (16 bytes of bookkeeping each).
 const MAX_LATENCY_SAMPLES: f64 = 1e8;
 
+/// The fastest rate `latency` runs at [Hz]: a 10 us period, ten times any robot's, and the
+/// publisher's 2 s trajectory at it is 184 MB.
+const MAX_LATENCY_RATE_HZ: f64 = 1e5;
+
 /// `collisense latency`: the round trip of `serve` against a bare iceoryx2 echo, in one run;
 /// then the rates it holds with zero loss.
 pub fn latency(
@@ -343,6 +347,14 @@ pub fn latency(
             "--seconds, --rate, --rates and --rate-seconds must be finite and > 0",
         ));
     }
+    // The publisher holds 2 s of trajectory (920 B a message) in memory: 2e9 Hz aborted on
+    // a 3.7 TB allocation and left the serve child running.
+    let fastest = rates.iter().fold(rate, |m, &r| m.max(r));
+    if fastest > MAX_LATENCY_RATE_HZ {
+        return Err(usage(format!(
+            "--rate and --rates: at most {MAX_LATENCY_RATE_HZ:.0e} Hz, got {fastest:.3e}"
+        )));
+    }
     // Each run keeps two numbers per sample.
     let longest = (seconds * rate).max(rates.iter().fold(0.0, |m, r| m.max(r * rate_seconds)));
     if longest > MAX_LATENCY_SAMPLES {
@@ -356,8 +368,9 @@ pub fn latency(
     let prefix = format!("collisense_latency_{}", std::process::id());
     let run = |echo: bool, rate: f64, secs: f64, tag: &str| -> Result<(Stats, Vec<f64>), Failure> {
         let service = format!("{prefix}_{tag}");
-        let child = ServeChild::start(config, &service, echo)?;
+        // Built before the child starts: nothing that fails here can leave it running.
         let traj = latency::trajectory(&robot, rate, 2.0);
+        let child = ServeChild::start(config, &service, echo)?;
         let bar = ui.bar(1000, &format!("{tag} {rate:.0} Hz"));
         let r = latency::measure(&Names::new(&service), &traj, rate, secs, &stop, &mut |f| {
             bar.set_position((f * 1000.0) as u64)

@@ -54,7 +54,9 @@ pub struct ServeConfig {
     /// Record inputs and outputs to this MCAP file.
     #[serde(default)]
     pub record: Option<PathBuf>,
-    /// Input silent longer than this: the next sample re-initialises the observer \[ms\].
+    /// A step of time longer than this is a jump \[ms\]: the sample after it is held back
+    /// (`bad_time`) and the next one, within `max_gap_ms` of it, starts the observer again.
+    /// It must exceed the publisher's period, or every sample is refused.
     #[serde(default = "default_max_gap_ms")]
     pub max_gap_ms: f64,
     /// How to wait for input.

@@ -99,6 +99,31 @@ struct RecorderThread {
     handle: JoinHandle<Result<u64, String>>,
 }
 
+/// Moves a recording already at `path` aside to the first free `stem.N.ext` (N = 1, 2, ...),
+/// so that a service restarted after an incident does not truncate the file that holds it.
+/// Returns where it went; nothing (and no error) when there is no such file.
+pub fn keep_previous(path: &std::path::Path) -> std::io::Result<Option<PathBuf>> {
+    if !path.is_file() {
+        return Ok(None);
+    }
+    let stem = path
+        .file_stem()
+        .map_or_else(|| "recording".into(), |s| s.to_string_lossy().into_owned());
+    let ext = path
+        .extension()
+        .map_or_else(String::new, |e| format!(".{}", e.to_string_lossy()));
+    for k in 1..=100_000u32 {
+        let aside = path.with_file_name(format!("{stem}.{k}{ext}"));
+        if !aside.exists() {
+            std::fs::rename(path, &aside)?;
+            return Ok(Some(aside));
+        }
+    }
+    Err(std::io::Error::other(
+        "100000 earlier recordings are kept already",
+    ))
+}
+
 fn start_recorder(
     path: PathBuf,
     joint_names: Vec<String>,
@@ -292,6 +317,22 @@ pub fn run(
     let names = Names::new(&cfg.service);
     let node = ipc::node(&format!("collisense-serve-{}", std::process::id()))?;
     let ports = ServicePorts::open(&node, &names)?;
+    if let (Some(p), Mode::Monitor) = (&cfg.record, mode) {
+        match keep_previous(p) {
+            Ok(Some(aside)) => log(&format!(
+                "{} exists: kept it as {}",
+                p.display(),
+                aside.display()
+            )),
+            Ok(None) => {}
+            Err(e) => {
+                return Err(ServeError::Record(format!(
+                    "{}: exists and cannot be kept aside: {e}",
+                    p.display()
+                )));
+            }
+        }
+    }
     let recorder = match &cfg.record {
         Some(p) if mode == Mode::Monitor => Some(start_recorder(
             p.clone(),
@@ -460,6 +501,12 @@ pub fn run(
                     (None, s) if s & status::MISSING_FIELDS != 0 => {
                         format!("fields {:#x}", m.fields)
                     }
+                    (None, s) if s & status::BAD_TIME != 0 => format!(
+                        "its time is more than max_gap_ms = {} from the last sample taken: held \
+                         back until the next sample, within max_gap_ms of it, confirms the jump \
+                         (a publisher slower than max_gap_ms is refused throughout)",
+                        cfg.max_gap_ms
+                    ),
                     _ => String::new(),
                 };
                 slog.note(out.status, out.seq, &detail, |bit, line| {

@@ -84,3 +84,20 @@ fn thresholds_file_brings_thresholds_and_friction_correction() {
         "{e}"
     );
 }
+
+/// A service restarted with the same `record` path keeps the recording it finds there (the
+/// one an incident is in) as `stem.N.ext`, instead of truncating it.
+#[test]
+fn a_recording_already_there_is_kept_aside() {
+    use collisense_service::serve::keep_previous;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("serve.mcap");
+    assert_eq!(keep_previous(&path).unwrap(), None, "nothing there");
+    for k in 1..=3 {
+        std::fs::write(&path, format!("run {k}")).unwrap();
+        let aside = keep_previous(&path).unwrap().expect("kept");
+        assert_eq!(aside, dir.path().join(format!("serve.{k}.mcap")));
+        assert_eq!(std::fs::read_to_string(&aside).unwrap(), format!("run {k}"));
+        assert!(!path.exists());
+    }
+}

@@ -151,6 +151,7 @@ fn the_header_lists_every_status_and_field_bit() {
         ("RESTARTED", status::RESTARTED),
         ("RECORDING_DROPPED", status::RECORDING_DROPPED),
         ("MISSING_FIELDS", status::MISSING_FIELDS),
+        ("REPLACED", status::REPLACED),
     ] {
         assert_eq!(value(&format!("COLLISENSE_STATUS_{name}")), v, "{name}");
     }
