@@ -354,6 +354,8 @@ pub fn run(
         last: BTreeMap::new(),
     };
     let mut pending_drop = false;
+    // Samples dropped since the last `recording_dropped` event that said so.
+    let mut unrecorded = 0u64;
     let started = Instant::now();
     ready(&names);
     log(&format!(
@@ -436,7 +438,28 @@ pub fn run(
                     None => Ok(()),
                 };
                 match sent {
-                    Ok(()) => pending_drop = false,
+                    Ok(()) => {
+                        pending_drop = false;
+                        // Say in the file what it lacks: replay integrates across the gap.
+                        if unrecorded > 0 {
+                            let said = r.tx.try_send(Rec::Event(
+                                m.stamp_ns,
+                                EventMsg {
+                                    timestamp: Stamp::default(),
+                                    kind: "recording_dropped".into(),
+                                    monitor: Some(monitor_name.clone()),
+                                    text: format!(
+                                        "{unrecorded} samples before seq {} were not recorded: \
+                                         the recorder fell behind (a replay integrates across them)",
+                                        m.seq
+                                    ),
+                                },
+                            ));
+                            if said.is_ok() {
+                                unrecorded = 0;
+                            }
+                        }
+                    }
                     Err(e) => {
                         if matches!(e, TrySendError::Disconnected(_)) {
                             recorder_gone = true;
@@ -447,6 +470,7 @@ pub fn run(
                         summary.recording_dropped += 1;
                         out.status |= status::RECORDING_DROPPED;
                         pending_drop = true;
+                        unrecorded += 1;
                     }
                 }
             }
