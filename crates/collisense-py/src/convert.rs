@@ -43,7 +43,8 @@ fn in_place<'py, D: numpy::ndarray::Dimension>(
     (aligned && whole).then_some(a)
 }
 
-/// A 1-D float array of length `n`, as given or converted by `numpy.asarray(x, float64)`.
+/// A 1-D float array of length `n`, as given (when it can be read in place) or converted by
+/// [`as_f64_array`].
 pub fn vector_1d<'py>(
     obj: &Bound<'py, PyAny>,
     name: &str,

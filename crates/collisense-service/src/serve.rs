@@ -124,6 +124,19 @@ pub fn keep_previous(path: &std::path::Path) -> std::io::Result<Option<PathBuf>>
     ))
 }
 
+/// A monitor's event at a monotonic stamp, for the recorder (which sets its `timestamp`).
+fn monitor_event(stamp_ns: u64, kind: &str, monitor: &str, text: impl Into<String>) -> Rec {
+    Rec::Event(
+        stamp_ns,
+        EventMsg {
+            timestamp: Stamp::default(),
+            kind: kind.into(),
+            monitor: Some(monitor.to_owned()),
+            text: text.into(),
+        },
+    )
+}
+
 fn start_recorder(
     path: PathBuf,
     joint_names: Vec<String>,
@@ -418,17 +431,14 @@ pub fn run(
             }
             if let Some(r) = live {
                 if out.status & status::RESTARTED != 0 {
-                    let _ = r.tx.try_send(Rec::Event(
+                    let _ = r.tx.try_send(monitor_event(
                         m.stamp_ns,
-                        EventMsg {
-                            timestamp: Stamp::default(),
-                            kind: "restart".into(),
-                            monitor: Some(monitor_name.clone()),
-                            text: format!(
-                                "seq {}: the stream started again (observer re-initialised)",
-                                m.seq
-                            ),
-                        },
+                        "restart",
+                        &monitor_name,
+                        format!(
+                            "seq {}: the stream started again (observer re-initialised)",
+                            m.seq
+                        ),
                     ));
                 }
                 // The samples the monitor took, as it took them (refusals are reported
@@ -442,19 +452,11 @@ pub fn run(
                         pending_drop = false;
                         // Say in the file what it lacks: replay integrates across the gap.
                         if unrecorded > 0 {
-                            let said = r.tx.try_send(Rec::Event(
-                                m.stamp_ns,
-                                EventMsg {
-                                    timestamp: Stamp::default(),
-                                    kind: "recording_dropped".into(),
-                                    monitor: Some(monitor_name.clone()),
-                                    text: format!(
+                            let said = r.tx.try_send(monitor_event(m.stamp_ns, "recording_dropped", &monitor_name, format!(
                                         "{unrecorded} samples before seq {} were not recorded: \
                                          the recorder fell behind (a replay integrates across them)",
                                         m.seq
-                                    ),
-                                },
-                            ));
+                                    )));
                             if said.is_ok() {
                                 unrecorded = 0;
                             }
@@ -502,14 +504,11 @@ pub fn run(
                 );
                 log(&text);
                 if let Some(r) = live {
-                    let _ = r.tx.try_send(Rec::Event(
+                    let _ = r.tx.try_send(monitor_event(
                         out.stamp_ns,
-                        EventMsg {
-                            timestamp: Stamp::default(),
-                            kind: "collision".into(),
-                            monitor: Some(monitor_name.clone()),
-                            text,
-                        },
+                        "collision",
+                        &monitor_name,
+                        text,
                     ));
                 }
             }
@@ -536,14 +535,11 @@ pub fn run(
                 slog.note(out.status, out.seq, &detail, |bit, line| {
                     log(line);
                     if let (Some(r), true) = (live, bit & status::REFUSED != 0) {
-                        let _ = r.tx.try_send(Rec::Event(
+                        let _ = r.tx.try_send(monitor_event(
                             m.stamp_ns,
-                            EventMsg {
-                                timestamp: Stamp::default(),
-                                kind: "refused".into(),
-                                monitor: Some(monitor_name.clone()),
-                                text: line.to_owned(),
-                            },
+                            "refused",
+                            &monitor_name,
+                            line.to_owned(),
                         ));
                     }
                 });
