@@ -4,6 +4,9 @@ Equation numbers are those of Haddadin, De Luca, Albu-Schaeffer, "Robot Collisio
 on Detection, Isolation, and Identification", IEEE T-RO 33(6), 2017. Every array input is
 read as ``numpy.asarray(x, float64)``; bad shapes or values raise ``ValueError`` naming the
 argument, an unknown link name raises ``KeyError``, model errors raise ``CollisenseError``.
+A ``Model`` may be shared between threads (batch calls release the GIL); a monitor keeps
+state, so give each thread its own: one used from two threads at once raises
+``RuntimeError`` ("Already borrowed").
 """
 
 from __future__ import annotations

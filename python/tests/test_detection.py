@@ -318,9 +318,11 @@ def test_detector_collision_time_is_earliest_debounced_crossing():
     assert out[1]["new_collision"] and out[1]["collision_time"] == 0.0
     assert out[1]["collision_joints"].tolist() == [True, False]
     assert out[2]["collision_joints"].tolist() == [True, True]
-    # debounce 0 behaves as 1
+    # debounce 0 behaves as 1; a negative one is a ValueError (it was pyo3's OverflowError)
     d0 = cs.Detector([0.5], [1.0], debounce=0)
     assert d0.step(np.array([1.5]), 0.0)["collision"]
+    with pytest.raises(ValueError, match="debounce"):
+        cs.Detector([0.5], [1.0], debounce=-1)
 
 
 def test_detector_speed_gain():

@@ -527,6 +527,8 @@ def test_constructor_errors_name_the_parameter(lwr):
         ("cutoff_hz", lambda: cs.TorqueChange(lwr, DT, cutoff_hz=-3.0)),
         ("dt", lambda: cs.TorqueChange(lwr, 0.0)),
         ("capacity", lambda: cs.TorqueTube(lwr, DT, capacity=0)),
+        # negative: a ValueError like the others (it was pyo3's OverflowError)
+        ("capacity", lambda: cs.TorqueTube(lwr, DT, capacity=-1)),
         ("torque", lambda: cs.TorqueTube(lwr, DT, torque="x")),
         ("dt", lambda: cs.TorqueTube(lwr, 0.0)),
         ("stiffness", lambda: cs.LinkStateEstimator(lwr, 0.0, DT)),

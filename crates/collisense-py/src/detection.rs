@@ -310,11 +310,18 @@ impl PyDetector {
     fn new(
         contact: &Bound<'_, PyAny>,
         collision: Option<&Bound<'_, PyAny>>,
-        debounce: u32,
+        debounce: i64,
         accelerating: Option<(Bound<'_, PyAny>, Bound<'_, PyAny>)>,
         acceleration_level: Option<&Bound<'_, PyAny>>,
         speed_gain: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        // Taken as i64 so that a negative one is this ValueError, not pyo3's OverflowError.
+        let debounce = u32::try_from(debounce).map_err(|_| {
+            PyValueError::new_err(format!(
+                "debounce: a number of samples from 0 (as 1) to {}, got {debounce}",
+                u32::MAX
+            ))
+        })?;
         let n = len_of(contact, "contact")?;
         let lo = threshold_vector(contact, "contact", n)?;
         let hi = match collision {

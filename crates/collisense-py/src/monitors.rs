@@ -1034,13 +1034,15 @@ pub struct PyTorqueTube {
 impl PyTorqueTube {
     #[new]
     #[pyo3(signature = (model, dt, capacity=100_000, torque="motor"))]
-    fn new(model: Py<PyModel>, dt: f64, capacity: usize, torque: &str) -> PyResult<Self> {
+    fn new(model: Py<PyModel>, dt: f64, capacity: i64, torque: &str) -> PyResult<Self> {
         let src = torque_source(torque)?;
-        if capacity == 0 || capacity > 10_000_000 {
-            return Err(PyValueError::new_err(
-                "capacity: must be between 1 and 10_000_000",
-            ));
+        // Taken as i64 so that a negative one is this ValueError, not pyo3's OverflowError.
+        if !(1..=10_000_000).contains(&capacity) {
+            return Err(PyValueError::new_err(format!(
+                "capacity: must be between 1 and 10_000_000, got {capacity}"
+            )));
         }
+        let capacity = capacity as usize;
         let inner = TorqueTube::new(src, tube_storage(capacity.min(TUBE_FIRST_STORAGE))?);
         Ok(Self {
             model,
