@@ -124,7 +124,7 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         /// Encoding of the /joint_state channel in --out.
-        #[arg(long, value_enum, default_value = "json")]
+        #[arg(long, value_enum, default_value = "json", requires = "out")]
         joint_states: JointStatesArg,
     },
     /// Thresholds mu_max + margin per joint from collision-free recordings.
@@ -136,7 +136,7 @@ enum Command {
         #[arg(long)]
         monitors: Option<PathBuf>,
         /// Robot URDF for --monitors (default: the one stored in the recordings).
-        #[arg(long)]
+        #[arg(long, requires = "monitors")]
         robot: Option<PathBuf>,
         /// Margin added to mu_max (N m, or W for energy observers).
         #[arg(long, default_value_t = 0.5)]

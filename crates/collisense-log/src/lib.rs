@@ -62,6 +62,16 @@ pub enum LogError {
         /// What is wrong.
         message: String,
     },
+    /// The joint-state channel does not have the robot's joints.
+    #[error("{file}: channel {channel}: {message}")]
+    Joints {
+        /// File.
+        file: String,
+        /// Topic.
+        channel: String,
+        /// Which joints are missing or doubled.
+        message: String,
+    },
     /// A needed channel is missing.
     #[error("{file}: no channel {channel}: {message}")]
     MissingChannel {

@@ -262,7 +262,7 @@ impl JointStateStream {
     /// without joint names is taken to be in the order of `names`.
     pub fn select_joints(&mut self, names: &[String]) -> Result<(), LogError> {
         let have = &self.recorded;
-        let error = |message: String| LogError::MissingChannel {
+        let error = |message: String| LogError::Joints {
             file: self.name.clone(),
             channel: self
                 .info
