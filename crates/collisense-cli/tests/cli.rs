@@ -410,6 +410,34 @@ fn bad_input_exits_2_with_one_line() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no experiment \"fig99\""));
     assert!(!figs.exists(), "nothing written");
+    // Options that would be ignored are refused: --joint-states is for --out, --robot for
+    // --monitors.
+    for args in [
+        vec![
+            "replay",
+            "x.mcap",
+            "--monitors",
+            "m.toml",
+            "--joint-states",
+            "cdr",
+        ],
+        vec![
+            "calibrate",
+            "x.mcap",
+            "--robot",
+            "r.urdf",
+            "--out",
+            "c.toml",
+        ],
+    ] {
+        let out = bin().args(&args).output().expect("run");
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {e}");
+        assert!(
+            e.contains("--out") || e.contains("--monitors"),
+            "{args:?}: {e}"
+        );
+    }
     // `robot` holds --service to the rule `serve` does, and --wait to a finite time (nan
     // was taken as 0, inf waited for ever).
     for (flag, value) in [("--service", ""), ("--wait", "nan"), ("--wait", "inf")] {
