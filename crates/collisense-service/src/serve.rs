@@ -367,8 +367,8 @@ pub fn run(
         last: BTreeMap::new(),
     };
     let mut pending_drop = false;
-    // Samples dropped since the last `recording_dropped` event that said so.
-    let mut unrecorded = 0u64;
+    // Samples and events dropped since the last `recording_dropped` event that said so.
+    let (mut unrecorded, mut unrecorded_events) = (0u64, 0u64);
     let started = Instant::now();
     ready(&names);
     log(&format!(
@@ -431,7 +431,7 @@ pub fn run(
             }
             if let Some(r) = live {
                 if out.status & status::RESTARTED != 0 {
-                    let _ = r.tx.try_send(monitor_event(
+                    let sent = r.tx.try_send(monitor_event(
                         m.stamp_ns,
                         "restart",
                         &monitor_name,
@@ -440,6 +440,7 @@ pub fn run(
                             m.seq
                         ),
                     ));
+                    unrecorded_events += u64::from(sent.is_err());
                 }
                 // The samples the monitor took, as it took them (refusals are reported
                 // with the status below).
@@ -451,14 +452,21 @@ pub fn run(
                     Ok(()) => {
                         pending_drop = false;
                         // Say in the file what it lacks: replay integrates across the gap.
-                        if unrecorded > 0 {
-                            let said = r.tx.try_send(monitor_event(m.stamp_ns, "recording_dropped", &monitor_name, format!(
-                                        "{unrecorded} samples before seq {} were not recorded: \
-                                         the recorder fell behind (a replay integrates across them)",
-                                        m.seq
-                                    )));
+                        if unrecorded > 0 || unrecorded_events > 0 {
+                            let text = format!(
+                                "{unrecorded} samples and {unrecorded_events} events before seq {} \
+                                 were not recorded: the recorder fell behind (a replay integrates \
+                                 across the samples)",
+                                m.seq
+                            );
+                            let said = r.tx.try_send(monitor_event(
+                                m.stamp_ns,
+                                "recording_dropped",
+                                &monitor_name,
+                                text,
+                            ));
                             if said.is_ok() {
-                                unrecorded = 0;
+                                (unrecorded, unrecorded_events) = (0, 0);
                             }
                         }
                     }
@@ -504,12 +512,13 @@ pub fn run(
                 );
                 log(&text);
                 if let Some(r) = live {
-                    let _ = r.tx.try_send(monitor_event(
+                    let sent = r.tx.try_send(monitor_event(
                         out.stamp_ns,
                         "collision",
                         &monitor_name,
                         text,
                     ));
+                    unrecorded_events += u64::from(sent.is_err());
                 }
             }
             if out.status != 0 {
@@ -535,12 +544,13 @@ pub fn run(
                 slog.note(out.status, out.seq, &detail, |bit, line| {
                     log(line);
                     if let (Some(r), true) = (live, bit & status::REFUSED != 0) {
-                        let _ = r.tx.try_send(monitor_event(
+                        let sent = r.tx.try_send(monitor_event(
                             m.stamp_ns,
                             "refused",
                             &monitor_name,
                             line.to_owned(),
                         ));
+                        unrecorded_events += u64::from(sent.is_err());
                     }
                 });
             }
