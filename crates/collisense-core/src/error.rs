@@ -185,6 +185,15 @@ pub enum SampleError {
         /// Which parameter.
         what: &'static str,
     },
+    /// The sample's values are finite, but a term the monitor computes from them is not:
+    /// values far beyond any physical range, which the range checks let through where a
+    /// limit of the model is infinite (a URDF without `effort` or `velocity`).
+    Overflow {
+        /// Which computed term (`"r"`, `"beta"`, ...).
+        what: &'static str,
+        /// Joint index (0 for a scalar).
+        joint: usize,
+    },
 }
 
 impl fmt::Display for SampleError {
@@ -198,6 +207,10 @@ impl fmt::Display for SampleError {
                 write!(f, "sample time step {dt} is not positive and finite")
             }
             SampleError::BadParameter { what } => write!(f, "invalid parameter: {what}"),
+            SampleError::Overflow { what, joint } => write!(
+                f,
+                "the sample overflows the monitor's {what}[{joint}]: its values are finite but far beyond any physical range"
+            ),
         }
     }
 }

@@ -55,6 +55,8 @@ fn bad_samples(k: usize) -> Vec<(&'static str, JointState<N>)> {
     push("tau_m out of range", &|b| b.tau_m[6] = 1e6);
     push("tau_j nan", &|b| b.tau_j[0] = f64::NAN);
     push("tau_f nan", &|b| b.tau_f[0] = f64::NAN);
+    push("tau_f out of range", &|b| b.tau_f[2] = -1e6);
+    push("theta_dot out of range", &|b| b.theta_dot[1] = 100.0);
     push("q_des nan", &|b| b.q_des[1] = f64::NAN);
     push("time repeats", &|b| b.t -= 0.5e-3);
     push("time nan", &|b| b.t = f64::NAN);
@@ -67,16 +69,28 @@ fn bad_samples(k: usize) -> Vec<(&'static str, JointState<N>)> {
 fn check<M: Clone>(
     name: &str,
     must_refuse: &[&str],
+    m: M,
+    step: impl FnMut(&mut M, &Model<N>, &mut Workspace<N>, &JointState<N>) -> Result<V, SampleError>,
+) {
+    check_with(name, must_refuse, model(), bad_samples, m, step);
+}
+
+/// [`check`] on `model` with the bad samples `bad`; the outputs of the good samples must
+/// also stay finite.
+fn check_with<M: Clone>(
+    name: &str,
+    must_refuse: &[&str],
+    model: Model<N>,
+    bad: fn(usize) -> Vec<(&'static str, JointState<N>)>,
     mut m: M,
     mut step: impl FnMut(&mut M, &Model<N>, &mut Workspace<N>, &JointState<N>) -> Result<V, SampleError>,
 ) {
-    let model = model();
     let mut ws = Workspace::<N>::new();
     let mut twin = m.clone();
     let mut refused = 0;
     for k in 0..20 {
         if k > 2 {
-            for (what, b) in bad_samples(k) {
+            for (what, b) in bad(k) {
                 match step(&mut m, &model, &mut ws, &b) {
                     Err(_) => refused += 1,
                     Ok(_) => {
@@ -94,6 +108,10 @@ fn check<M: Clone>(
             .unwrap_or_else(|e| panic!("{name}: good sample refused: {e}"));
         let b = step(&mut twin, &model, &mut ws, &s).expect("twin");
         assert_eq!(a, b, "{name}: state changed by a refused sample");
+        assert!(
+            a.iter().all(|x| x.is_finite()),
+            "{name}: a sample poisoned the state: {a}"
+        );
     }
     assert!(refused > 0, "{name}: refused nothing");
 }
@@ -250,4 +268,102 @@ fn bad_parameters_are_refused() {
     full.record(&m, &sample(0)).expect("1");
     full.record(&m, &sample(1)).expect("2");
     assert!(full.record(&m, &sample(2)).is_err(), "a full tube refuses");
+}
+
+/// Finite values far beyond any physical range, on a model without limits (a URDF without
+/// `effort` or `velocity`): the range checks cannot refuse them, and the terms a monitor
+/// computes from them overflow.
+fn huge_samples(k: usize) -> Vec<(&'static str, JointState<N>)> {
+    let mut s = sample(k);
+    s.t -= 0.5e-3;
+    let mut out = Vec::new();
+    let mut push = |what, f: &dyn Fn(&mut JointState<N>)| {
+        let mut b = s;
+        f(&mut b);
+        out.push((what, b));
+    };
+    push("qd 1e160", &|b| b.qd[1] = 1e160);
+    push("qdd 1e308", &|b| b.qdd[2] = 1e308);
+    push("theta_dot 1e306", &|b| b.theta_dot[3] = 1e306);
+    push("tau_m 1.7e308", &|b| b.tau_m[4] = 1.7e308);
+    push("tau_j -1.7e308", &|b| b.tau_j[5] = -1.7e308);
+    push("tau_f -1.5e308", &|b| b.tau_f[0] = -1.5e308);
+    push("time repeats", &|b| b.t -= 0.5e-3);
+    out
+}
+
+#[test]
+fn huge_finite_samples_never_poison_a_monitor() {
+    let m = fixtures::random_chain::<N>(7, N).expect("chain without limits");
+    let chain = || fixtures::random_chain::<N>(7, N).expect("chain");
+    check_with(
+        "MomentumObserver",
+        &[],
+        chain(),
+        huge_samples,
+        MomentumObserver::new(&m, v1(50.0), TorqueSource::Motor).expect("new"),
+        |o, m, ws, s| o.step(m, ws, s).copied(),
+    );
+    check_with(
+        "LinkMomentumObserver",
+        &[],
+        chain(),
+        huge_samples,
+        MomentumObserver::new(&m, v1(50.0), TorqueSource::Joint).expect("new"),
+        |o, m, ws, s| o.step(m, ws, s).copied(),
+    );
+    check_with(
+        "TotalMomentumObserver",
+        &[],
+        chain(),
+        huge_samples,
+        TotalMomentumObserver::new(&m, v1(50.0), v1(2.0)).expect("new"),
+        |o, m, ws, s| o.step(m, ws, s).copied(),
+    );
+    check_with(
+        "MotorFrictionObserver",
+        &[],
+        chain(),
+        huge_samples,
+        MotorFrictionObserver::new(&m, v1(50.0), v1(2.0)).expect("new"),
+        |o, m, _ws, s| o.step(m, s).copied(),
+    );
+    check_with(
+        "VelocityObserver",
+        &[],
+        chain(),
+        huge_samples,
+        VelocityObserver::new(&m, v1(15.0), TorqueSource::Motor).expect("new"),
+        |o, m, ws, s| o.step(m, ws, s).copied(),
+    );
+    for form in [EnergyForm::Total, EnergyForm::Kinetic] {
+        check_with(
+            "EnergyObserver",
+            &[],
+            chain(),
+            huge_samples,
+            EnergyObserver::<N>::new(25.0, form, TorqueSource::Joint).expect("new"),
+            |o, m, ws, s| o.step(m, ws, s).map(V::from_element),
+        );
+    }
+    check_with(
+        "DirectEstimation/differentiated",
+        &[],
+        chain(),
+        huge_samples,
+        DirectEstimation::new(
+            TorqueSource::Motor,
+            Acceleration::Differentiated { cutoff_hz: 50.0 },
+        )
+        .expect("new"),
+        |o, m, ws, s| o.step(m, ws, s).copied(),
+    );
+    check_with(
+        "TorqueChange",
+        &[],
+        chain(),
+        huge_samples,
+        TorqueChange::new(TorqueSource::Joint, 100.0).expect("new"),
+        |o, m, _ws, s| o.step(m, s).copied(),
+    );
 }

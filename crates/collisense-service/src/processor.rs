@@ -216,7 +216,9 @@ impl Processor {
                 Err(e) => {
                     st |= match e {
                         SampleError::NonFinite { .. } => status::NON_FINITE,
-                        SampleError::OutOfRange { .. } => status::OUT_OF_RANGE,
+                        SampleError::OutOfRange { .. } | SampleError::Overflow { .. } => {
+                            status::OUT_OF_RANGE
+                        }
                         _ => status::BAD_TIME,
                     };
                     error = Some(e);

@@ -4,7 +4,7 @@ use crate::model::{JointVector, Model};
 use super::{Fields, JointState, TorqueSource, validate};
 
 /// Absolute motor (or joint) torque, the simplest industrial scheme of Table I (Table II for
-/// the joint torque): `mu = tau`,
+/// the joint torque): `mu = tau - tau_F^` (the friction estimate, zero if unknown),
 /// compared as `|tau| >= tau_max`. Heuristic and friction dependent; no isolation.
 #[derive(Clone, Debug)]
 pub struct AbsoluteTorque<const N: usize> {
@@ -24,7 +24,7 @@ impl<const N: usize> AbsoluteTorque<N> {
     /// Nothing to forget.
     pub fn reset(&mut self) {}
 
-    /// Returns `mu = tau`.
+    /// Returns `mu = tau - tau_F^`.
     pub fn step(
         &mut self,
         model: &Model<N>,

@@ -5,7 +5,7 @@ use crate::error::SampleError;
 use crate::model::{JointVector, Model};
 use crate::workspace::Workspace;
 
-use super::{JointState, TorqueSource, link_fields, time_step, validate};
+use super::{JointState, TorqueSource, finite_terms, link_fields, time_step, validate};
 
 /// Where the direct estimation takes the joint acceleration from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -94,13 +94,16 @@ impl<const N: usize> DirectEstimation<N> {
                     } else {
                         0.0
                     };
+                    let mut qdd = self.qdd;
                     for i in 0..n {
                         let raw = (s.qd[i] - self.qd_prev[i]) / dt;
-                        self.qdd[i] = a * self.qdd[i] + (1.0 - a) * raw;
+                        qdd[i] = a * self.qdd[i] + (1.0 - a) * raw;
                     }
-                    self.differenced = true;
+                    finite_terms(&qdd, n, "qdd")?;
+                    qdd
+                } else {
+                    self.qdd
                 }
-                self.qdd
             }
         };
         if !self.initialized && matches!(self.acceleration, Acceleration::Differentiated { .. }) {
@@ -109,9 +112,16 @@ impl<const N: usize> DirectEstimation<N> {
             self.out = JointVector::zeros();
         } else {
             let tau_model = rnea(model, ws, &s.q, &s.qd, &qdd);
+            let mut out = JointVector::<N>::zeros();
             for i in 0..n {
-                self.out[i] = tau_model[i] - s.driving_torque(self.torque, i);
+                out[i] = tau_model[i] - s.driving_torque(self.torque, i);
             }
+            finite_terms(&out, n, "tau_ext")?;
+            self.out = out;
+        }
+        if self.initialized && matches!(self.acceleration, Acceleration::Differentiated { .. }) {
+            self.qdd = qdd;
+            self.differenced = true;
         }
         self.qd_prev = s.qd;
         self.t_prev = s.t;

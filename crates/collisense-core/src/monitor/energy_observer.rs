@@ -115,6 +115,14 @@ impl<const N: usize> EnergyObserver<N> {
             EnergyForm::Total => drive,
             EnergyForm::Kinetic => drive - 0.5 * (self.gravity_power_prev + gravity_power),
         };
+        // Finite inputs far beyond any physical range can overflow the powers; stored, an
+        // infinite one would refuse every later sample.
+        if !(power.is_finite() && gravity_power.is_finite() && avg.is_finite()) {
+            return Err(SampleError::Overflow {
+                what: "power",
+                joint: 0,
+            });
+        }
         let r = self.residual.update_average(
             1,
             &self.gain,
@@ -122,7 +130,7 @@ impl<const N: usize> EnergyObserver<N> {
             dt,
             &JointVector::<1>::new(energy),
             &JointVector::<1>::new(avg),
-        )[0];
+        )?[0];
         self.power_prev = power;
         self.gravity_power_prev = gravity_power;
         for i in 0..n {

@@ -99,18 +99,37 @@ impl<const N: usize> FrictionFit<N> {
                 });
             }
         }
-        let v = self.velocity.step(n, t, qd)?;
+        // The new sums are committed only when finite: a finite mu far beyond any physical
+        // range (1e200, say) would overflow sum mu^2 and leave every later fit nan.
+        let mut velocity = self.velocity.clone();
+        let v = velocity.step(n, t, qd)?;
+        let mut next = (self.s_abs, self.s_vv, self.b_c, self.b_v, self.s_yy);
+        let mut used = [false; N];
         for i in 0..n {
             if v[i].abs() < self.min_speed {
                 continue;
             }
             let (sgn, y) = (v[i].signum(), -mu[i]);
-            self.count[i] += 1;
-            self.s_abs[i] += v[i].abs();
-            self.s_vv[i] += v[i] * v[i];
-            self.b_c[i] += y * sgn;
-            self.b_v[i] += y * v[i];
-            self.s_yy[i] += y * y;
+            used[i] = true;
+            next.0[i] += v[i].abs();
+            next.1[i] += v[i] * v[i];
+            next.2[i] += y * sgn;
+            next.3[i] += y * v[i];
+            next.4[i] += y * y;
+            let sums = [next.0[i], next.1[i], next.2[i], next.3[i], next.4[i]];
+            if !sums.iter().all(|x| x.is_finite()) {
+                return Err(SampleError::Overflow {
+                    what: "friction fit sums",
+                    joint: i,
+                });
+            }
+        }
+        self.velocity = velocity;
+        (self.s_abs, self.s_vv, self.b_c, self.b_v, self.s_yy) = next;
+        for i in 0..n {
+            if used[i] {
+                self.count[i] = self.count[i].saturating_add(1);
+            }
         }
         Ok(())
     }

@@ -11,7 +11,7 @@ pub fn estimate_link_position<const N: usize>(
     stiffness: &JointVector<N>,
 ) -> JointVector<N> {
     let mut q = JointVector::<N>::zeros();
-    for i in 0..n {
+    for i in 0..n.min(N) {
         q[i] = theta[i] - tau_j[i] / stiffness[i];
     }
     q
@@ -27,7 +27,7 @@ pub fn estimate_joint_torque<const N: usize>(
     stiffness: &JointVector<N>,
 ) -> JointVector<N> {
     let mut tau = JointVector::<N>::zeros();
-    for i in 0..n {
+    for i in 0..n.min(N) {
         tau[i] = stiffness[i] * (theta[i] - q[i]);
     }
     tau
@@ -105,10 +105,12 @@ impl<const N: usize> LinkStateEstimator<N> {
             } else {
                 0.0
             };
+            let mut rate = self.tau_rate;
             for i in 0..n {
-                self.tau_rate[i] =
-                    a * self.tau_rate[i] + (1.0 - a) * (tau_j[i] - self.tau_prev[i]) / dt;
+                rate[i] = a * self.tau_rate[i] + (1.0 - a) * (tau_j[i] - self.tau_prev[i]) / dt;
             }
+            super::finite_terms(&rate, n, "tau_rate")?;
+            self.tau_rate = rate;
         } else if !t.is_finite() {
             return Err(SampleError::BadTime { dt: t });
         }

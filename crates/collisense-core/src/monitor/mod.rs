@@ -2,11 +2,18 @@
 //! `new`, `reset` and `step`, consuming one [`JointState`] and returning its monitoring
 //! signal `mu` (a joint vector or a scalar).
 //!
-//! Every `step` validates its input first: a non-finite value, an out-of-range sample or a
-//! time that does not advance returns a [`SampleError`] and leaves the monitor untouched.
-//! After `new` or `reset`, the first accepted sample initialises the monitor and yields
-//! `mu = 0`. Time comes from `JointState::t`, so irregular sampling integrates over the
-//! real interval.
+//! Every `step` validates its input first: a non-finite value or an out-of-range sample
+//! returns a [`SampleError`] and leaves the monitor untouched; so does, for the monitors with
+//! a state, a time that does not advance, and a sample whose terms overflow
+//! ([`SampleError::Overflow`]: finite values far beyond any physical range, where a model
+//! limit is infinite). After `new` or `reset`, the first accepted sample initialises a
+//! monitor with a state and yields `mu = 0` (the direct estimation with a differentiated
+//! acceleration gives 0 too, having no acceleration yet). Time comes from `JointState::t`, so
+//! irregular sampling integrates over the real interval.
+//!
+//! The memoryless [`AbsoluteTorque`] and [`InverseDynamics`] read each sample alone: they do
+//! not check time, and their first sample already gives its `mu`, as does that of
+//! [`DirectEstimation`] with a measured acceleration.
 
 mod absolute_torque;
 mod direct_estimation;
@@ -162,8 +169,8 @@ fn finite<const N: usize>(
 }
 
 /// Checks the fields a method uses: finite, positions within limits (plus
-/// [`POSITION_TOLERANCE`]), velocities within [`VELOCITY_FACTOR`] x and torques within
-/// [`TORQUE_FACTOR`] x the limits, a finite time.
+/// [`POSITION_TOLERANCE`]), velocities (`qd`, `theta_dot`) within [`VELOCITY_FACTOR`] x and
+/// torques (`tau_m`, `tau_J`, `tau_F^`) within [`TORQUE_FACTOR`] x the limits, a finite time.
 pub(crate) fn validate<const N: usize>(
     model: &Model<N>,
     s: &JointState<N>,
@@ -174,6 +181,17 @@ pub(crate) fn validate<const N: usize>(
         return Err(SampleError::BadTime { dt: s.t });
     }
     finite(&s.tau_f, n, "tau_f")?;
+    // A friction estimate is a torque like the others: beyond the range a joint can drive,
+    // it is corrupt.
+    for i in 0..n {
+        if s.tau_f[i].abs() > TORQUE_FACTOR * model.limits(i).effort {
+            return Err(SampleError::OutOfRange {
+                what: "tau_f",
+                joint: i,
+                value: s.tau_f[i],
+            });
+        }
+    }
     if f.q {
         finite(&s.q, n, "q")?;
         for i in 0..n {
@@ -203,7 +221,17 @@ pub(crate) fn validate<const N: usize>(
         finite(&s.qdd, n, "qdd")?;
     }
     if f.theta_dot {
+        // The motor velocity reflected through the gear: limited as the link's.
         finite(&s.theta_dot, n, "theta_dot")?;
+        for i in 0..n {
+            if s.theta_dot[i].abs() > VELOCITY_FACTOR * model.limits(i).velocity {
+                return Err(SampleError::OutOfRange {
+                    what: "theta_dot",
+                    joint: i,
+                    value: s.theta_dot[i],
+                });
+            }
+        }
     }
     for (used, v, what) in [(f.tau_m, &s.tau_m, "tau_m"), (f.tau_j, &s.tau_j, "tau_j")] {
         if used {
@@ -225,6 +253,20 @@ pub(crate) fn validate<const N: usize>(
         finite(&s.qdd_des, n, "qdd_des")?;
     }
     Ok(())
+}
+
+/// `Ok` if the first `n` entries of a computed term are finite: finite samples far beyond any
+/// physical range (where a limit of the model is infinite) can overflow `n(q, qd)` or the
+/// state, and a stored inf or nan would stay for every later sample.
+pub(crate) fn finite_terms<const N: usize>(
+    v: &JointVector<N>,
+    n: usize,
+    what: &'static str,
+) -> Result<(), SampleError> {
+    match (0..n).find(|&i| !v[i].is_finite()) {
+        Some(joint) => Err(SampleError::Overflow { what, joint }),
+        None => Ok(()),
+    }
 }
 
 /// The fields read by a method that uses `source` as driving torque plus `q` and `qd`.

@@ -93,7 +93,7 @@ impl<const N: usize> MomentumObserver<N> {
             self.u[i] = s.driving_torque(self.torque, i);
             self.beta[i] = terms.g[i] - terms.ct_qd[i];
         }
-        Ok(self.residual.update(
+        self.residual.update(
             n,
             &self.gain,
             self.integration,
@@ -102,6 +102,6 @@ impl<const N: usize> MomentumObserver<N> {
             terms.p,
             &self.u,
             &self.beta,
-        ))
+        )
     }
 }

@@ -87,7 +87,7 @@ impl<const N: usize> MotorFrictionObserver<N> {
             &self.y,
             &self.u,
             &s.tau_j,
-        );
+        )?;
         for i in 0..n {
             self.friction[i] = -r[i];
         }

@@ -1,5 +1,7 @@
 use nalgebra::ComplexField;
 
+use super::finite_terms;
+use crate::error::SampleError;
 use crate::model::JointVector;
 
 /// How the known input `u` is integrated over a sample interval.
@@ -30,9 +32,11 @@ pub struct FirstOrderResidual<const N: usize> {
     bias_prev: JointVector<N>,
     t_prev: f64,
     initialized: bool,
-    /// `phi` for the last `(dt, gain)` pair, reused while the sampling is regular.
+    /// `phi` for the last `(dt, gain, n)`, reused while the sampling is regular.
     phi: JointVector<N>,
     phi_dt: f64,
+    phi_gain: JointVector<N>,
+    phi_n: usize,
 }
 
 impl<const N: usize> Default for FirstOrderResidual<N> {
@@ -54,6 +58,8 @@ impl<const N: usize> FirstOrderResidual<N> {
             initialized: false,
             phi: z,
             phi_dt: f64::NAN,
+            phi_gain: z,
+            phi_n: 0,
         }
     }
 
@@ -78,10 +84,15 @@ impl<const N: usize> FirstOrderResidual<N> {
     }
 
     /// Takes sample `(t, y)` with a driving input `tau` integrated as `integration` says and a
-    /// bias `bias` (continuous, trapezoid) on the first `n` components: the interval average
-    /// of the known input is `U_k / T = tau-part - (bias_{k-1} + bias_k) / 2`. `dt = t - t_prev`
-    /// must already be validated (> 0). The first sample after `new`/`reset` initialises with
-    /// `r = 0`.
+    /// bias `bias` (continuous, trapezoid) on the first `n` components (at most `N`): the
+    /// interval average of the known input is `U_k / T = tau-part - (bias_{k-1} + bias_k) / 2`.
+    /// The first sample after `new`/`reset` initialises with `r = 0`.
+    ///
+    /// Refused, with the state left as it was: a step `dt` (the caller's `t - t_prev`) that is
+    /// not positive and finite ([`SampleError::BadTime`]), and a sample whose `y`, `tau` or
+    /// `bias` is not finite or whose new residual overflows ([`SampleError::Overflow`]): finite
+    /// inputs far beyond any physical range, where a limit of the model is infinite. Once
+    /// stored, such a value would keep `r` at inf or nan for every later sample.
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub fn update(
@@ -94,38 +105,42 @@ impl<const N: usize> FirstOrderResidual<N> {
         y: &JointVector<N>,
         tau: &JointVector<N>,
         bias: &JointVector<N>,
-    ) -> &JointVector<N> {
+    ) -> Result<&JointVector<N>, SampleError> {
         // Only the first n entries are touched: the cost is that of n joints at any capacity.
+        let n = n.min(N);
+        for (v, what) in [(y, "y"), (tau, "tau"), (bias, "bias")] {
+            finite_terms(v, n, what)?;
+        }
+        let mut r = JointVector::<N>::zeros();
         if self.initialized {
+            check_step(dt)?;
             self.update_phi(n, gain, dt);
             let inv_dt = 1.0 / dt;
             for i in 0..n {
                 let tau_part = match integration {
-                    Integration::Trapezoid => 0.5 * (self.u_prev[i] + tau[i]),
+                    Integration::Trapezoid => 0.5 * self.u_prev[i] + 0.5 * tau[i],
                     Integration::ZeroOrderHold => self.u_prev[i],
                 };
-                let avg = tau_part - 0.5 * (self.bias_prev[i] + bias[i]);
+                let avg = tau_part - (0.5 * self.bias_prev[i] + 0.5 * bias[i]);
                 let phi = self.phi[i];
-                self.r[i] =
-                    phi * self.r[i] + (1.0 - phi) * ((y[i] - self.y_prev[i]) * inv_dt - avg);
+                r[i] = phi * self.r[i] + (1.0 - phi) * ((y[i] - self.y_prev[i]) * inv_dt - avg);
             }
-        } else {
-            self.initialized = true;
-            for i in 0..n {
-                self.r[i] = 0.0;
-            }
+            finite_terms(&r, n, "r")?;
         }
+        self.initialized = true;
         for i in 0..n {
+            self.r[i] = r[i];
             self.y_prev[i] = y[i];
             self.u_prev[i] = tau[i];
             self.bias_prev[i] = bias[i];
         }
         self.t_prev = t;
-        &self.r
+        Ok(&self.r)
     }
 
     /// Takes sample `(t, y)` with the interval average of the known input already computed by
-    /// the caller (`avg = U_k / T`; ignored on the initialising sample).
+    /// the caller (`avg = U_k / T`; ignored on the initialising sample). Refuses what
+    /// [`FirstOrderResidual::update`] refuses, with the state left as it was.
     #[inline]
     pub fn update_average(
         &mut self,
@@ -135,55 +150,58 @@ impl<const N: usize> FirstOrderResidual<N> {
         dt: f64,
         y: &JointVector<N>,
         avg: &JointVector<N>,
-    ) -> &JointVector<N> {
+    ) -> Result<&JointVector<N>, SampleError> {
+        let n = n.min(N);
+        finite_terms(y, n, "y")?;
+        let mut r = JointVector::<N>::zeros();
         if self.initialized {
-            self.advance(n, gain, dt, y, avg);
-        } else {
-            self.initialized = true;
+            check_step(dt)?;
+            finite_terms(avg, n, "avg")?;
+            self.update_phi(n, gain, dt);
+            let inv_dt = 1.0 / dt;
             for i in 0..n {
-                self.r[i] = 0.0;
+                let phi = self.phi[i];
+                r[i] = phi * self.r[i] + (1.0 - phi) * ((y[i] - self.y_prev[i]) * inv_dt - avg[i]);
             }
+            finite_terms(&r, n, "r")?;
         }
+        self.initialized = true;
         for i in 0..n {
+            self.r[i] = r[i];
             self.y_prev[i] = y[i];
         }
         self.t_prev = t;
-        &self.r
+        Ok(&self.r)
     }
 
-    /// `r_k = phi r_{k-1} + (1 - phi) ((y_k - y_{k-1}) / T - avg)`.
-    #[inline]
-    fn advance(
-        &mut self,
-        n: usize,
-        gain: &JointVector<N>,
-        dt: f64,
-        y: &JointVector<N>,
-        avg: &JointVector<N>,
-    ) {
-        self.update_phi(n, gain, dt);
-        let inv_dt = 1.0 / dt;
-        for i in 0..n {
-            let phi = self.phi[i];
-            self.r[i] = phi * self.r[i] + (1.0 - phi) * ((y[i] - self.y_prev[i]) * inv_dt - avg[i]);
-        }
-    }
-
-    /// `phi = exp(-K T)`, recomputed only when the sample time changes by more than 1e-9
-    /// of itself: timestamps of a steady clock differ by a rounding error from sample to
-    /// sample (`(t + T) - t != T`), and a cached `phi` is then off by at most 1e-9 K T.
+    /// `phi = exp(-K T)`, recomputed when the gain or the number of joints changes, and when
+    /// the sample time changes by more than 1e-9 of itself: timestamps of a steady clock
+    /// differ by a rounding error from sample to sample (`(t + T) - t != T`), and a cached
+    /// `phi` is then off by at most 1e-9 K T.
     #[inline]
     fn update_phi(&mut self, n: usize, gain: &JointVector<N>, dt: f64) {
-        if !((dt - self.phi_dt).abs() <= 1e-9 * dt) {
+        let same_gain = n == self.phi_n && (0..n).all(|i| gain[i] == self.phi_gain[i]);
+        if !(same_gain && (dt - self.phi_dt).abs() <= 1e-9 * dt) {
             for i in 0..n {
                 self.phi[i] = ComplexField::exp(-gain[i] * dt);
+                self.phi_gain[i] = gain[i];
             }
             self.phi_dt = dt;
+            self.phi_n = n;
         }
     }
 
-    /// Invalidates the cached `phi` (after a gain change).
+    /// Invalidates the cached `phi` (it is also recomputed whenever the gain differs).
     pub(crate) fn gain_changed(&mut self) {
         self.phi_dt = f64::NAN;
+    }
+}
+
+/// `Ok` for a step that is positive and finite.
+fn check_step(dt: f64) -> Result<(), SampleError> {
+    if dt > 0.0 && dt.is_finite() {
+        Ok(())
+    } else {
+        Err(SampleError::BadTime { dt })
     }
 }

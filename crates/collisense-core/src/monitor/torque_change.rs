@@ -3,7 +3,7 @@ use nalgebra::ComplexField;
 use crate::error::SampleError;
 use crate::model::{JointVector, Model};
 
-use super::{Fields, JointState, TorqueSource, time_step, validate};
+use super::{Fields, JointState, TorqueSource, finite_terms, time_step, validate};
 
 /// Motor (or joint) torque change of Table I (Table II for the joint torque): `mu = d tau / dt`
 /// by differences of
@@ -56,6 +56,12 @@ impl<const N: usize> TorqueChange<N> {
         };
         validate(model, s, fields)?;
         let n = model.dof();
+        let mut tau = JointVector::<N>::zeros();
+        for i in 0..n {
+            tau[i] = s.driving_torque(self.torque, i);
+        }
+        // Computed first and committed only when finite (see `finite_terms`).
+        finite_terms(&tau, n, "tau")?;
         if self.initialized {
             let dt = time_step(self.t_prev, s.t)?;
             let a = if self.cutoff_hz > 0.0 {
@@ -63,14 +69,15 @@ impl<const N: usize> TorqueChange<N> {
             } else {
                 0.0
             };
+            let mut rate = self.rate;
             for i in 0..n {
-                let raw = (s.driving_torque(self.torque, i) - self.tau_prev[i]) / dt;
-                self.rate[i] = a * self.rate[i] + (1.0 - a) * raw;
+                let raw = (tau[i] - self.tau_prev[i]) / dt;
+                rate[i] = a * self.rate[i] + (1.0 - a) * raw;
             }
+            finite_terms(&rate, n, "rate")?;
+            self.rate = rate;
         }
-        for i in 0..n {
-            self.tau_prev[i] = s.driving_torque(self.torque, i);
-        }
+        self.tau_prev = tau;
         self.t_prev = s.t;
         self.initialized = true;
         Ok(&self.rate)

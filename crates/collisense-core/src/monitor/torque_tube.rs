@@ -97,7 +97,13 @@ impl<const N: usize, S: AsMut<[TubeSample<N>]> + AsRef<[TubeSample<N>]>> TorqueT
     }
 
     /// Starts a run (recording or monitoring): the next sample is the trajectory's start.
+    /// Called during the first recording, it ends that recording as
+    /// [`TorqueTube::finish_run`] would (the first run's points are the tube's times; a
+    /// second run started over them widens the band).
     pub fn start_run(&mut self) {
+        if self.runs == 0 && self.len > 0 {
+            self.runs = 1;
+        }
         self.t0 = None;
         self.last_t = None;
     }
@@ -154,7 +160,7 @@ impl<const N: usize, S: AsMut<[TubeSample<N>]> + AsRef<[TubeSample<N>]>> TorqueT
                     what: "torque tube buffer is full",
                 });
             }
-            // Points stay in time order across runs started anew (`start_run`).
+            // Points stay in time order.
             if let Some(last) = self.points().last().filter(|p| !(t > p.t)) {
                 return Err(SampleError::BadTime { dt: t - last.t });
             }

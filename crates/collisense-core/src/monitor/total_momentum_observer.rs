@@ -83,7 +83,7 @@ impl<const N: usize> TotalMomentumObserver<N> {
             self.u[i] = s.tau_m[i] - s.tau_f[i];
             self.beta[i] = terms.g[i] - terms.ct_qd[i];
         }
-        Ok(self.residual.update(
+        self.residual.update(
             n,
             &self.gain,
             self.integration,
@@ -92,6 +92,6 @@ impl<const N: usize> TotalMomentumObserver<N> {
             &self.y,
             &self.u,
             &self.beta,
-        ))
+        )
     }
 }

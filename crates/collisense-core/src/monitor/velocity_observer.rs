@@ -6,7 +6,7 @@ use crate::linalg::{cholesky, cholesky_solve, symmetric_eigen};
 use crate::model::{JointMatrix, JointVector, Model};
 use crate::workspace::Workspace;
 
-use super::{JointState, TorqueSource, check_gain, link_fields, time_step, validate};
+use super::{JointState, TorqueSource, check_gain, finite_terms, link_fields, time_step, validate};
 
 /// Joint velocity observer (37)-(38): `qdd^ = M^-1 (tau - n + r)`, `rdot = K_O (qdd - qdd^)`,
 /// i.e. `r = K_O [qd(t) - int M^-1 (tau - n + r) ds - qd(0)]` with `n = C qd + g`. Its error
@@ -90,6 +90,7 @@ impl<const N: usize> VelocityObserver<N> {
         for i in 0..n {
             u[i] = s.driving_torque(self.torque, i) - bias[i];
         }
+        finite_terms(&u, n, "u")?;
         if self.initialized {
             let mut l: JointMatrix<N> = *crba(model, ws, &s.q);
             if !cholesky(&mut l, n) {
@@ -139,18 +140,23 @@ impl<const N: usize> VelocityObserver<N> {
                 };
                 c[k] = decay * vr + weight * vb;
             }
+            // The new state is committed only when finite (see `finite_terms`).
+            let (mut rho, mut r, mut qdd_hat) = (self.rho, self.r, self.qdd_hat);
             for i in 0..n {
                 let mut x = 0.0;
                 for k in 0..n {
                     x += v[(i, k)] * c[k];
                 }
-                self.rho[i] = x;
-                self.r[i] = ComplexField::sqrt(self.gain[i]) * x;
+                rho[i] = x;
+                r[i] = ComplexField::sqrt(self.gain[i]) * x;
             }
             for i in 0..n {
-                self.qdd_hat[i] = u[i] + self.r[i];
+                qdd_hat[i] = u[i] + r[i];
             }
-            cholesky_solve(&l, n, &mut self.qdd_hat);
+            cholesky_solve(&l, n, &mut qdd_hat);
+            finite_terms(&r, n, "r")?;
+            finite_terms(&qdd_hat, n, "qdd_hat")?;
+            (self.rho, self.r, self.qdd_hat) = (rho, r, qdd_hat);
         } else {
             self.initialized = true;
             self.rho = JointVector::zeros();
