@@ -52,9 +52,12 @@ impl<const N: usize> ThresholdPolicy<N> {
             _ => (self.contact, self.collision),
         };
         for i in 0..n {
-            let extra = self.speed_gain[i] * qd[i].abs();
-            lo[i] += extra;
-            hi[i] += extra;
+            // Only a speed-dependent level reads qd: 0 * inf would make it nan.
+            if self.speed_gain[i] != 0.0 {
+                let extra = self.speed_gain[i] * qd[i].abs();
+                lo[i] += extra;
+                hi[i] += extra;
+            }
         }
         (lo, hi)
     }

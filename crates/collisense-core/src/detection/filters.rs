@@ -19,7 +19,8 @@ pub struct FirstOrderFilter<const N: usize> {
     cutoff_hz: f64,
     low: JointVector<N>,
     out: JointVector<N>,
-    initialized: bool,
+    /// Per joint: its low-pass state holds a first finite input.
+    ready: [bool; N],
 }
 
 impl<const N: usize> FirstOrderFilter<N> {
@@ -35,29 +36,39 @@ impl<const N: usize> FirstOrderFilter<N> {
             cutoff_hz,
             low: JointVector::zeros(),
             out: JointVector::zeros(),
-            initialized: false,
+            ready: [false; N],
         }
     }
 
     /// Forgets the state.
     pub fn reset(&mut self) {
-        self.initialized = false;
+        self.ready = [false; N];
     }
 
-    /// Filters one sample taken `dt` after the previous one; the first sample initialises
-    /// the low-pass state to the input (no start-up transient).
+    /// Filters one sample taken `dt` after the previous one; a joint's first finite input
+    /// initialises its low-pass state to the input (no start-up transient). A nan or
+    /// infinite input is passed to the output as it is and leaves that joint's state
+    /// untouched: a broken sample shows (and crosses any threshold), but does not stay.
     pub fn step(&mut self, n: usize, x: &JointVector<N>, dt: f64) -> &JointVector<N> {
         let n = n.min(N);
-        if !self.initialized {
-            self.low = *x;
-            self.initialized = true;
-        } else if dt > 0.0 && dt.is_finite() {
-            let a = ComplexField::exp(-core::f64::consts::TAU * self.cutoff_hz * dt);
-            for i in 0..n {
+        let a = if dt > 0.0 && dt.is_finite() {
+            Some(ComplexField::exp(
+                -core::f64::consts::TAU * self.cutoff_hz * dt,
+            ))
+        } else {
+            None
+        };
+        for i in 0..n {
+            if !x[i].is_finite() {
+                self.out[i] = x[i];
+                continue;
+            }
+            if !self.ready[i] {
+                self.low[i] = x[i];
+                self.ready[i] = true;
+            } else if let Some(a) = a {
                 self.low[i] = a * self.low[i] + (1.0 - a) * x[i];
             }
-        }
-        for i in 0..n {
             self.out[i] = match self.kind {
                 FilterKind::LowPass => self.low[i],
                 FilterKind::HighPass => x[i] - self.low[i],

@@ -15,12 +15,14 @@ pub use filters::{
 
 use crate::model::JointVector;
 
-/// `cd(mu)` (54): TRUE if `|mu_i| > threshold_i` for some of the first `n` joints.
+/// `cd(mu)` (54): TRUE if `|mu_i| > threshold_i` for some of the first `n` joints. A nan
+/// `mu_i` or threshold counts as a crossing (`!(|mu_i| <= threshold_i)`): a broken signal
+/// never hides a collision.
 pub fn detect<const N: usize>(n: usize, mu: &JointVector<N>, threshold: &JointVector<N>) -> bool {
-    (0..n.min(N)).any(|i| mu[i].abs() > threshold[i])
+    (0..n.min(N)).any(|i| !(mu[i].abs() <= threshold[i]))
 }
 
-/// The joints with `|mu_i| > threshold_i` (54), as a mask.
+/// The joints with `|mu_i| > threshold_i` (54), as a mask (nan crosses, as in [`detect`]).
 pub fn crossing_joints<const N: usize>(
     n: usize,
     mu: &JointVector<N>,
@@ -28,7 +30,7 @@ pub fn crossing_joints<const N: usize>(
 ) -> JointMask<N> {
     let mut m = [false; N];
     for i in 0..n.min(N) {
-        m[i] = mu[i].abs() > threshold[i];
+        m[i] = !(mu[i].abs() <= threshold[i]);
     }
     m
 }
