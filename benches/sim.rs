@@ -17,7 +17,7 @@ fn demo() -> (Scenario, Robot<N>, String) {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/scenarios/demo.toml");
     let sc = Scenario::from_file(&path).expect("demo scenario");
     let (urdf, profile) = sc.robot_paths(path.parent().expect("dir"));
-    let robot = Robot::<N>::from_urdf(&urdf, Some(&profile)).expect("lwr4");
+    let robot = Robot::<N>::from_urdf(&urdf, profile.as_deref()).expect("lwr4");
     (sc, robot, path.display().to_string())
 }
 

@@ -324,7 +324,8 @@ fn load_scenario(arg: &str) -> Result<(Scenario, Robot<N>, String), Failure> {
                 urdf.display()
             )));
         }
-        let robot = Robot::<N>::from_urdf(&urdf, profile.exists().then_some(profile.as_path()))?;
+        sc.check_profile(base, &path.display().to_string())?;
+        let robot = Robot::<N>::from_urdf(&urdf, profile.as_deref())?;
         Ok((sc, robot, path.display().to_string()))
     } else if arg.ends_with(".toml") {
         Err(usage(format!("{arg}: no such scenario file")))
@@ -341,7 +342,7 @@ fn scenario_robot_source(arg: &str, sc: &Scenario) -> Option<RobotSource> {
     let path = Path::new(arg);
     if path.is_file() {
         let (urdf, profile) = sc.robot_paths(path.parent().unwrap_or(Path::new(".")));
-        let mut r = RobotSource::from_files(&urdf, profile.exists().then_some(profile.as_path()))?;
+        let mut r = RobotSource::from_files(&urdf, profile.as_deref())?;
         r.scenario = std::fs::read_to_string(path).ok();
         Some(r)
     } else {

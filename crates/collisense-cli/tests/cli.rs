@@ -469,6 +469,37 @@ fn bad_input_exits_2_with_one_line() {
         e.contains("copied.toml: robot = \"../robots/lwr4.urdf\": no file"),
         "{e}"
     );
+    // A `profile` that names no file is an error, not a robot loaded without its profile
+    // (rigid, frictionless: a typo ran at "22x real time" with tau_J = 1e8 N m).
+    let scenarios = repo().join("assets/scenarios");
+    let typo = scenarios.join("fig10_head_impact.toml");
+    let text = std::fs::read_to_string(&typo).expect("read");
+    let text = format!(
+        "profile = \"{}\"\n{text}",
+        repo().join("assets/robots/lwr4.profil.toml").display()
+    )
+    .replace(
+        "robot = \"../robots/lwr4.urdf\"",
+        &format!(
+            "robot = \"{}\"",
+            repo().join("assets/robots/lwr4.urdf").display()
+        ),
+    );
+    let typo = dir.path().join("typo.toml");
+    std::fs::write(&typo, text).expect("write");
+    let out = bin()
+        .args(["simulate", "--scenario"])
+        .arg(&typo)
+        .args(["--out"])
+        .arg(dir.path().join("typo.mcap"))
+        .output()
+        .expect("run");
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("typo.toml: profile = \"") && e.contains("lwr4.profil.toml\": no file"),
+        "{e}"
+    );
     // Outputs that cannot be written where asked are refused before any work (latency used
     // to run all its measurements first): a directory under a file, a file in no directory.
     let file = dir.path().join("a_file");

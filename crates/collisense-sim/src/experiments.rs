@@ -33,7 +33,8 @@ impl ScenarioSource for Directory {
         let path = self.0.join(format!("{name}.toml"));
         let sc = Scenario::from_file(&path)?;
         let (urdf, profile) = sc.robot_paths(&self.0);
-        let robot = Robot::<N>::from_urdf(&urdf, profile.exists().then_some(profile.as_path()))?;
+        sc.check_profile(&self.0, &path.display().to_string())?;
+        let robot = Robot::<N>::from_urdf(&urdf, profile.as_deref())?;
         Ok((sc, robot, path.display().to_string()))
     }
 }

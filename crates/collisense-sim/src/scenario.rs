@@ -337,14 +337,29 @@ impl Scenario {
         Self::from_str_named(&text, &file)
     }
 
-    /// The URDF and profile paths, relative to the scenario's directory `base`.
-    pub fn robot_paths(&self, base: &Path) -> (PathBuf, PathBuf) {
+    /// The URDF and the profile to load, relative to the scenario's directory `base`: the
+    /// `profile` the scenario names (whether or not it exists: a missing one is an error, not
+    /// a robot without joint stiffness, friction and sensors), else the profile beside the
+    /// URDF if there is one.
+    pub fn robot_paths(&self, base: &Path) -> (PathBuf, Option<PathBuf>) {
         let urdf = base.join(&self.robot);
         let profile = match &self.profile {
-            Some(p) => base.join(p),
-            None => Robot::<1>::profile_path_for(&urdf),
+            Some(p) => Some(base.join(p)),
+            None => Some(Robot::<1>::profile_path_for(&urdf)).filter(|p| p.exists()),
         };
         (urdf, profile)
+    }
+
+    /// An error naming the scenario's `profile` key if it names a file that is not there.
+    pub fn check_profile(&self, base: &Path, file: &str) -> Result<(), LoadError> {
+        match (&self.profile, self.robot_paths(base).1) {
+            (Some(named), Some(path)) if !path.is_file() => Err(err(
+                file,
+                &format!("profile = \"{named}\""),
+                format!("no file {}", path.display()),
+            )),
+            _ => Ok(()),
+        }
     }
 
     /// The effects it switches on.
