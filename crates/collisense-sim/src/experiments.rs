@@ -487,7 +487,7 @@ pub fn fig08(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
 
 /// [Fig. 10] Head impact at about 2 m/s on the last link, K_O from 25 to 1000.
 pub fn fig10(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
-    let (mut sc, robot, file) = src.load("fig10_head_impact")?;
+    let (sc, robot, file) = src.load("fig10_head_impact")?;
     // Put the head in front of the last link at q = 0, 5 mm away, along the tip's motion, on
     // the tool flange 5 cm beyond the mechanical flange (clear of the wrist housing).
     let bad = |m: &str| LoadError {
@@ -521,7 +521,7 @@ pub fn fig10(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         })
         .fold(0.0, f64::max);
     let centre = p + u * (0.1 + radius + 0.005);
-    sc.obstacles[0].position = [centre.x, centre.y, centre.z];
+    file_agrees(&sc, 0, centre, &file)?;
     let (runner, samples) = run(&sc, robot, &file)?;
     let contact: Vec<&RunSample<N>> = samples
         .iter()
@@ -722,6 +722,28 @@ pub fn fig13(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     Ok(r)
 }
 
+/// Checks that obstacle `index` of the scenario file sits at `at`, the position the
+/// experiment derives from the robot and the trajectory (so that the file, run on its own,
+/// is the experiment), to 1 nm.
+fn file_agrees(sc: &Scenario, index: usize, at: Vec3, file: &str) -> Result<(), LoadError> {
+    let written = sc.obstacles.get(index).map(|o| Vec3::from(o.position));
+    match written {
+        Some(w) if (w - at).amax() <= 1e-9 => Ok(()),
+        _ => Err(LoadError {
+            file: file.to_owned(),
+            line: None,
+            element: format!("[[obstacles]] #{}", index + 1),
+            message: format!(
+                "position = {:?}, but the experiment derives [{:?}, {:?}, {:?}]: write that in the file",
+                written.map(|w| [w.x, w.y, w.z]),
+                at.x,
+                at.y,
+                at.z
+            ),
+        }),
+    }
+}
+
 /// Puts obstacle `index` of `sc` where the point `p_local` of `body` passes at time `t` along
 /// the scenario's quintic, `clearance` (m) ahead along the point's motion.
 #[allow(clippy::too_many_arguments)]
@@ -782,8 +804,9 @@ pub fn fig15_16(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         element: String::new(),
         message: m.to_owned(),
     };
-    // Put the hand where the far end of link 4 passes at 1.3 s, 2 cm in front along its motion
-    // (link radius 0.06 m, hand radius 0.05 m).
+    // The hand is where the far end of link 4 passes at 1.3 s, 2 cm in front along its
+    // motion (link radius 0.06 m, hand radius 0.05 m).
+    let written = sc.clone();
     place_on_path(
         &mut sc,
         &robot,
@@ -794,6 +817,7 @@ pub fn fig15_16(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         0.06 + 0.05 + 0.02,
         &file,
     )?;
+    file_agrees(&written, 0, Vec3::from(sc.obstacles[0].position), &file)?;
     let mut free = sc.clone();
     free.obstacles.clear();
     free.reaction = None;
