@@ -137,6 +137,25 @@ impl<const N: usize> Robot<N> {
         self.links.iter().find(|l| l.name == name)
     }
 
+    /// The URDF links on moving bodies whose `<collision>` elements are all meshes: the
+    /// simulator's contacts and the isolation surfaces use primitives only (box, cylinder,
+    /// sphere, capsule), so nothing can touch these links.
+    pub fn mesh_only_links(&self) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        for c in &self.collisions {
+            let on_body = c.body.is_some();
+            let all_mesh = self
+                .collisions
+                .iter()
+                .filter(|d| d.link == c.link)
+                .all(|d| matches!(d.shape, Shape::Mesh { .. }));
+            if on_body && all_mesh && !out.contains(&c.link) {
+                out.push(c.link.clone());
+            }
+        }
+        out
+    }
+
     /// The collision primitives of the movable bodies as isolation surfaces (body frame),
     /// for the push/pull candidates of Fig. 5. Meshes are skipped; with
     /// `cylinders_as_capsules` a URDF cylinder becomes the capsule of the same axis, length

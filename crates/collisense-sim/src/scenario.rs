@@ -164,19 +164,20 @@ fn in_window(window: Option<(f64, f64)>, t: f64) -> bool {
 pub struct ObstacleSpec {
     /// `head`, `hand`, `wall` or `payload`.
     pub kind: String,
-    /// Position (world) \[m\].
+    /// Position (world) \[m\] (not of a payload: it starts hanging from its link). A key a
+    /// kind does not use is refused.
     #[serde(default)]
     pub position: [f64; 3],
-    /// Initial velocity (world) [m/s].
+    /// Initial velocity (world) [m/s] of a head or a hand.
     #[serde(default)]
     pub velocity: [f64; 3],
     /// Wall: half extents \[m\].
     pub half_extents: Option<[f64; 3]>,
     /// Mass override \[kg\].
     pub mass: Option<f64>,
-    /// Contact stiffness override [N/m].
+    /// Contact stiffness override [N/m] (of a payload: its rope's, default 2e4).
     pub stiffness: Option<f64>,
-    /// Contact damping override [N s/m].
+    /// Contact damping override [N s/m] (of a payload: its rope's, default 80).
     pub damping: Option<f64>,
     /// Free obstacles: stiffness and damping of the spring that holds them (a hand's arm).
     pub anchor: Option<[f64; 2]>,
@@ -1173,7 +1174,22 @@ impl<const N: usize> Runner<N> {
                 ));
             }
         };
-        // Obstacles and loads.
+        // Obstacles and loads. An obstacle meets the links' primitives only: on a link whose
+        // collision geometry is all meshes it would pass through, without a word.
+        let touching = scenario.obstacles.iter().any(|o| o.kind != "payload");
+        let meshes = robot.mesh_only_links();
+        if touching && !meshes.is_empty() {
+            return Err(err(
+                file,
+                "[[obstacles]]",
+                format!(
+                    "links {} have only mesh collision geometry, which the simulator does not \
+                     load (no contact could be found on them): give them a box, cylinder, sphere \
+                     or capsule <collision> in the URDF",
+                    meshes.join(", ")
+                ),
+            ));
+        }
         let mut world = ContactWorld::new(&robot);
         let mut max_k: f64 = 0.0;
         for (k, o) in scenario.obstacles.iter().enumerate() {
@@ -1223,6 +1239,40 @@ impl<const N: usize> Runner<N> {
                 o.half_extents.is_none_or(|h| h.iter().all(|x| *x > 0.0)),
                 "must be > 0",
             )?;
+            // Keys the kind does not use are refused, not ignored: a wall's `velocity` only
+            // fed the contact damping while the wall stayed put, and a payload's `stiffness`
+            // never reached its rope.
+            let given = [
+                ("position", o.position != [0.0; 3]),
+                ("velocity", o.velocity != [0.0; 3]),
+                ("half_extents", o.half_extents.is_some()),
+                ("mass", o.mass.is_some()),
+                ("anchor", o.anchor.is_some()),
+                ("link", o.link.is_some()),
+                ("point", o.point != [0.0; 3]),
+            ];
+            let unused: &[&str] = match o.kind.as_str() {
+                "head" | "hand" => &["half_extents", "link", "point"],
+                "wall" => &["velocity", "mass", "anchor", "link", "point"],
+                "payload" => &["position", "velocity", "half_extents", "anchor"],
+                _ => &[],
+            };
+            if let Some((key, _)) = given.iter().find(|(k, g)| *g && unused.contains(k)) {
+                return Err(err(
+                    file,
+                    &format!("{el} {key}"),
+                    format!(
+                        "a {} does not use `{key}` (it takes {})",
+                        o.kind,
+                        match o.kind.as_str() {
+                            "wall" => "position, half_extents, stiffness, damping",
+                            "payload" =>
+                                "link, point, mass, and stiffness and damping for its rope",
+                            _ => "position, velocity, mass, stiffness, damping, anchor",
+                        }
+                    ),
+                ));
+            }
             let p = Vec3::from(o.position);
             let mut obstacle = match o.kind.as_str() {
                 "head" => Obstacle::head(p),
@@ -1248,9 +1298,33 @@ impl<const N: usize> Runner<N> {
                     dynamics::forward_kinematics(&true_model, &mut ws, &q0);
                     let start = ws.body_poses()[body].act_point(&point);
                     let mass = o.mass.unwrap_or(1.0);
+                    let mut payload = Obstacle::hanging_payload(mass, body, point, start);
+                    // The rope's spring and damper (the payload has no surface to touch).
+                    let rope = if let crate::contact::Motion::Hanging {
+                        stiffness, damping, ..
+                    } = &mut payload.motion
+                    {
+                        if let Some(k) = o.stiffness {
+                            *stiffness = k;
+                        }
+                        if let Some(d) = o.damping {
+                            *damping = d;
+                        }
+                        *stiffness
+                    } else {
+                        0.0
+                    };
+                    if !(rope > 0.0) {
+                        return Err(err(
+                            file,
+                            &format!("{el} stiffness"),
+                            "a payload's rope needs a stiffness > 0".into(),
+                        ));
+                    }
                     // Start with the rope stretched by the payload's weight.
-                    let start = start + true_model.gravity() * (mass / 2e4);
-                    Obstacle::hanging_payload(mass, body, point, start)
+                    payload.position = start + true_model.gravity() * (mass / rope);
+                    max_k = max_k.max(rope);
+                    payload
                 }
                 other => {
                     return Err(err(
@@ -1269,11 +1343,13 @@ impl<const N: usize> Runner<N> {
                     *anchor = Some((p, k, d));
                 }
             }
-            if let Some(s) = o.stiffness {
-                obstacle.stiffness = s;
-            }
-            if let Some(d) = o.damping {
-                obstacle.damping = d;
+            if o.kind != "payload" {
+                if let Some(s) = o.stiffness {
+                    obstacle.stiffness = s;
+                }
+                if let Some(d) = o.damping {
+                    obstacle.damping = d;
+                }
             }
             max_k = max_k.max(obstacle.stiffness);
             world.add(obstacle);
@@ -1396,6 +1472,30 @@ impl<const N: usize> Runner<N> {
                             format!("no monitor named \"{}\"", r.monitor),
                         )
                     })?;
+                // A monitor without thresholds never detects: the reaction would never fire.
+                let config = &scenario.monitor[idx];
+                if r.kind != "none" && config.thresholds.is_none() {
+                    return Err(err(
+                        file,
+                        "[reaction] monitor",
+                        format!(
+                            "monitor \"{}\" has no `thresholds`, so it never detects and the \
+                             reaction would never fire",
+                            r.monitor
+                        ),
+                    ));
+                }
+                if r.kind == "retract" && !config.isolation {
+                    return Err(err(
+                        file,
+                        "[reaction] monitor",
+                        format!(
+                            "retract moves along the force monitor \"{}\" estimates: it needs \
+                             `isolation = true` (without it the retract is a plain hold)",
+                            r.monitor
+                        ),
+                    ));
+                }
                 if r.kind != "none" && scenario.controller.kind == "cartesian_impedance" {
                     // It follows its Cartesian target, not the joint trajectory a reaction
                     // replaces: the reaction would be reported and never happen.

@@ -1357,6 +1357,31 @@ fn hand_gives_way_until_its_arm_spring_carries_the_push() {
 /// change of the gravity torque that the same point mass on the body would cause,
 /// `tau_ext = -(g_with(q) - g(q)) = J^T m g` (one algorithm against another: the Jacobian
 /// against the recursive gravity of a model with the mass added).
+/// A payload's `stiffness` and `damping` are its rope's (they used to set an unused contact
+/// law and leave the rope at 2e4 N/m, 80 N s/m), and the rope starts stretched by `m g / k`.
+#[test]
+fn a_payload_rope_takes_the_stiffness_and_damping_given() {
+    let q0 = v(BENT);
+    let mut r = runner(&format!(
+        "rigid = true\nfrictionless = true\nduration = 0.01\nq0 = {}\n\
+         [controller]\nkind = \"pd_gravity\"\nomega = 30.0\nzeta = 1.0\n\
+         [trajectory]\nkind = \"hold\"\n\
+         [[obstacles]]\nkind = \"payload\"\nlink = \"lwr_flange\"\nmass = 2.0\nstiffness = 5000.0\ndamping = 7.0\n",
+        toml_list(&q0),
+    ));
+    let o = &r.world().obstacles[0];
+    match o.motion {
+        collisense_sim::contact::Motion::Hanging {
+            stiffness, damping, ..
+        } => assert_eq!((stiffness, damping), (5000.0, 7.0)),
+        ref m => panic!("not hanging: {m:?}"),
+    }
+    let weight = *r.sim.model.gravity() * 2.0;
+    let samples = r.collect();
+    let c = samples[0].truth.contacts[0];
+    assert!((c.force - weight).norm() < 1e-9, "rope force {:?}", c.force);
+}
+
 #[test]
 fn hanging_payload_pulls_with_its_weight() {
     let robot = lwr4();
@@ -1791,6 +1816,37 @@ fn scenario_errors_name_the_offending_key() {
             "[[obstacles]] #1 half_extents",
             "must be > 0",
         ),
+        // Keys the kind does not use: a wall's velocity only fed the contact damping (750 N
+        // instead of 250 N at one depth) while the wall stayed put.
+        (
+            format!("{base}{ctl}[[obstacles]]\nkind = \"wall\"\nvelocity = [-5.0, 0.0, 0.0]\n"),
+            "[[obstacles]] #1 velocity",
+            "a wall does not use `velocity`",
+        ),
+        (
+            format!("{base}{ctl}[[obstacles]]\nkind = \"wall\"\nmass = 1000.0\n"),
+            "[[obstacles]] #1 mass",
+            "a wall does not use `mass`",
+        ),
+        (
+            format!(
+                "{base}{ctl}[[obstacles]]\nkind = \"payload\"\nlink = \"lwr_flange\"\nanchor = [100.0, 1.0]\n"
+            ),
+            "[[obstacles]] #1 anchor",
+            "a payload does not use `anchor`",
+        ),
+        (
+            format!(
+                "{base}{ctl}[[obstacles]]\nkind = \"payload\"\nlink = \"lwr_flange\"\nstiffness = 0.0\n"
+            ),
+            "[[obstacles]] #1 stiffness",
+            "rope needs a stiffness > 0",
+        ),
+        (
+            format!("{base}{ctl}[[obstacles]]\nkind = \"head\"\npoint = [0.0, 0.0, 0.1]\n"),
+            "[[obstacles]] #1 point",
+            "a head does not use `point`",
+        ),
         (
             format!(
                 "{base}{ctl}[[loads]]\nlink = \"lwr_link_4\"\nforce = [nan, 0.0, 0.0]\nstart = 0.0\nend = inf\n"
@@ -1809,11 +1865,31 @@ fn scenario_errors_name_the_offending_key() {
             "[controller]",
             "unknown field `gain`",
         ),
+        // A reaction that could never fire (its monitor has no thresholds), and a retract
+        // without the force estimate it moves along (it was a plain hold).
+        (
+            format!(
+                "{base}{ctl}[[monitor]]\nname = \"m\"\nmethod = \"momentum_observer\"\n\
+                 [reaction]\nkind = \"stop\"\nmonitor = \"m\"\n"
+            ),
+            "[reaction] monitor",
+            "has no `thresholds`, so it never detects",
+        ),
+        (
+            format!(
+                "{base}{ctl}[[monitor]]\nname = \"m\"\nmethod = \"momentum_observer\"\n\
+                 thresholds = {{ fraction_of_torque_limit = 0.05 }}\n\
+                 [reaction]\nkind = \"retract\"\nmonitor = \"m\"\n"
+            ),
+            "[reaction] monitor",
+            "needs `isolation = true`",
+        ),
         // A retract of no time (0/0 in the quintic) or no distance, and a reaction the
         // Cartesian controller would never carry out.
         (
             format!(
                 "{base}{ctl}[[monitor]]\nname = \"m\"\nmethod = \"momentum_observer\"\n\
+                 thresholds = {{ fraction_of_torque_limit = 0.05 }}\nisolation = true\n\
                  [reaction]\nkind = \"retract\"\nmonitor = \"m\"\nduration = 0.0\n"
             ),
             "[reaction] duration",
@@ -1822,6 +1898,7 @@ fn scenario_errors_name_the_offending_key() {
         (
             format!(
                 "{base}{ctl}[[monitor]]\nname = \"m\"\nmethod = \"momentum_observer\"\n\
+                 thresholds = {{ fraction_of_torque_limit = 0.05 }}\nisolation = true\n\
                  [reaction]\nkind = \"retract\"\nmonitor = \"m\"\ndistance = nan\n"
             ),
             "[reaction] distance",
@@ -1831,6 +1908,7 @@ fn scenario_errors_name_the_offending_key() {
             format!(
                 "{base}[controller]\nkind = \"cartesian_impedance\"\nlink = \"lwr_flange\"\n\
                  [[monitor]]\nname = \"m\"\nmethod = \"momentum_observer\"\n\
+                 thresholds = {{ fraction_of_torque_limit = 0.05 }}\nisolation = true\n\
                  [reaction]\nkind = \"stop\"\nmonitor = \"m\"\n"
             ),
             "[reaction] kind",
@@ -2306,4 +2384,34 @@ fn the_payload_is_unknown_to_the_monitors_outside_the_window_too() {
             "the payload is in the monitors' model at {t} s"
         );
     }
+}
+
+/// A link whose collision geometry is all meshes cannot be touched (the simulator loads
+/// primitives only): with an obstacle in the scene that is an error naming the link, where a
+/// wall used to pass through it without a word. Free motion and payloads still run.
+#[test]
+fn mesh_only_links_are_named_when_an_obstacle_could_touch_them() {
+    let mut robot = lwr4();
+    for c in robot
+        .collisions
+        .iter_mut()
+        .filter(|c| c.link == "lwr_link_4")
+    {
+        c.shape = collisense_model::Shape::Mesh {
+            filename: "package://lwr/link4.stl".into(),
+            path: None,
+            scale: Vec3::new(1.0, 1.0, 1.0),
+        };
+    }
+    assert_eq!(robot.mesh_only_links(), vec!["lwr_link_4".to_string()]);
+    let body = "duration = 0.01\nq0 = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\n\
+                [controller]\nkind = \"pd_gravity\"\nomega = 30.0\nzeta = 1.0\n\
+                [trajectory]\nkind = \"hold\"\n";
+    let wall = format!("{body}[[obstacles]]\nkind = \"wall\"\nposition = [0.3, 0.0, 0.6]\n");
+    let e = match Runner::new(&scenario(&wall), robot.clone(), FILE) {
+        Ok(_) => panic!("a wall that cannot touch lwr_link_4 loaded"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("lwr_link_4") && e.contains("mesh"), "{e}");
+    Runner::new(&scenario(body), robot, FILE).expect("free motion needs no contact geometry");
 }
