@@ -53,7 +53,8 @@ pub struct ControllerSpec {
     /// and damping `2 zeta sqrt(K_r max_i Lambda_ii)` over the rotational axes, capped as
     /// `damping` for the lightest of them.
     pub rotational: Option<[f64; 2]>,
-    /// Cartesian impedance: null-space joint damping.
+    /// Cartesian impedance: joint damping `-D qd` added to the task torque (on every joint: it
+    /// also damps the Cartesian motion, it is not projected into the null space).
     #[serde(default)]
     pub null_damping: f64,
     /// Flexible joints, `pd_gravity`, `joint_impedance` and `cartesian_impedance`: joint
@@ -379,7 +380,7 @@ impl Scenario {
                     file,
                     "[effects]",
                     format!(
-                        "unknown effect `{k}` (known: all, {}, {})",
+                        "unknown effect `{k}` (known: all, {}, {}, delays)",
                         Effects::NAMES.join(", "),
                         Effects::EXTRA_NAMES.join(", ")
                     ),
@@ -903,6 +904,53 @@ impl<const N: usize> Runner<N> {
         let kp = gains(&c.kp, "[controller] kp", scaled(wp))?;
         let kd = gains(&c.kd, "[controller] kd", scaled(wd))?;
         let flexible = params.is_flexible(n).then_some(params.stiffness);
+        // Keys the controller does not use are refused, not ignored (kp = [1e9] on the
+        // Cartesian impedance changed nothing, bit for bit).
+        let known = [
+            "pd_gravity",
+            "joint_impedance",
+            "computed_torque",
+            "cartesian_impedance",
+        ];
+        if known.contains(&c.kind.as_str()) {
+            let cartesian = c.kind == "cartesian_impedance";
+            let feedback = flexible.is_some() && c.kind != "computed_torque";
+            for (key, given, used, why) in [
+                ("kp", c.kp.is_some(), !cartesian, ""),
+                ("kd", c.kd.is_some(), !cartesian, ""),
+                ("omega", c.omega != default_omega(), !cartesian, ""),
+                ("link", c.link.is_some(), cartesian, ""),
+                ("stiffness", c.stiffness.is_some(), cartesian, ""),
+                ("damping", c.damping.is_some(), cartesian, ""),
+                ("rotational", c.rotational.is_some(), cartesian, ""),
+                ("null_damping", c.null_damping != 0.0, cartesian, ""),
+                (
+                    "torque_feedback",
+                    c.torque_feedback != 1.0,
+                    feedback,
+                    " (joint torque feedback acts on elastic joints)",
+                ),
+                (
+                    "torque_damping",
+                    c.torque_damping != 0.0,
+                    feedback,
+                    " (joint torque feedback acts on elastic joints)",
+                ),
+            ] {
+                if given && !used {
+                    let on = if why.is_empty() {
+                        ""
+                    } else {
+                        " on this rigid robot"
+                    };
+                    return Err(err(
+                        file,
+                        &format!("[controller] {key}"),
+                        format!("{}{on} does not use `{key}`{why}", c.kind),
+                    ));
+                }
+            }
+        }
         let controller: Box<dyn Controller<N>> = match c.kind.as_str() {
             "pd_gravity" => Box::new(PdGravity {
                 kp,
@@ -1072,6 +1120,16 @@ impl<const N: usize> Runner<N> {
                     format!("[{}, {}]: the end must be after the start", w[0], w[1]),
                 ));
             }
+            if !(w[0] < scenario.duration && w[1] > 0.0) {
+                return Err(err(
+                    file,
+                    "[effects] window",
+                    format!(
+                        "[{}, {}] lies outside the run [0, {}]: the effects would never act",
+                        w[0], w[1], scenario.duration
+                    ),
+                ));
+            }
         }
         // A Cartesian path is only followed by the Cartesian controller, which follows
         // nothing else: either without the other would silently hold q0.
@@ -1089,6 +1147,52 @@ impl<const N: usize> Runner<N> {
                     t.kind, c.kind
                 ),
             ));
+        }
+        // Each kind takes its keys and needs some of them; the others are refused, not
+        // ignored (a sinusoid without amplitudes, or waypoints without points, held q0).
+        let used: Option<(&[&str], &[&str])> = match t.kind.as_str() {
+            "hold" => Some((&[], &[])),
+            "quintic" => Some((&["q1", "t0", "duration"], &[])),
+            "sinusoid" => Some((&["amplitude", "omega", "phase"], &["amplitude", "omega"])),
+            "waypoints" => Some((&["points", "blend"], &["points"])),
+            "cartesian" => Some((&["points"], &["points"])),
+            _ => None,
+        };
+        if let Some((takes, needs)) = used {
+            let given = [
+                ("q1", t.q1.is_some()),
+                ("t0", t.t0 != 0.0),
+                ("duration", t.duration.is_some()),
+                ("amplitude", t.amplitude.is_some()),
+                ("omega", t.omega.is_some()),
+                ("phase", t.phase.is_some()),
+                ("points", t.points.as_ref().is_some_and(|p| !p.is_empty())),
+                ("blend", t.blend != 0.0),
+            ];
+            for (key, g) in given {
+                if g && !takes.contains(&key) {
+                    return Err(err(
+                        file,
+                        &format!("[trajectory] {key}"),
+                        format!("a {} trajectory does not use `{key}`", t.kind),
+                    ));
+                }
+                if !g && needs.contains(&key) {
+                    return Err(err(
+                        file,
+                        "[trajectory]",
+                        format!("a {} trajectory needs `{key}` (non-empty)", t.kind),
+                    ));
+                }
+            }
+            if t.t0 < 0.0 {
+                // The quintic would start before the run, a step in q_d at t = 0.
+                return Err(err(
+                    file,
+                    "[trajectory] t0",
+                    format!("must be >= 0 (is {})", t.t0),
+                ));
+            }
         }
         let trajectory: Box<dyn Trajectory<N>> = match t.kind.as_str() {
             "hold" | "cartesian" => Box::new(Quintic {
@@ -1379,6 +1483,13 @@ impl<const N: usize> Runner<N> {
                         point: f.placement.act_point(&Vec3::from(l.point)),
                         force: Vec3::from(*force),
                     }
+                }
+                (None, Some(_), None) if l.point != [0.0; 3] => {
+                    return Err(err(
+                        file,
+                        &format!("{el} point"),
+                        "a `torque` load acts on the joints and has no point".into(),
+                    ));
                 }
                 (None, Some(t), None) => LoadKind::Torque(vector::<N>(t, n, file, &el)?),
                 _ => {

@@ -1725,7 +1725,9 @@ fn scenario_errors_name_the_offending_key() {
             "point 2 is not after the one before",
         ),
         (
-            format!("{base}{ctl}[trajectory]\nkind = \"waypoints\"\nblend = -0.1\n"),
+            format!(
+                "{base}{ctl}[trajectory]\nkind = \"waypoints\"\nblend = -0.1\npoints = [[0.5, 0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0]]\n"
+            ),
             "[trajectory] blend",
             "must be >= 0",
         ),
@@ -1864,6 +1866,62 @@ fn scenario_errors_name_the_offending_key() {
             format!("{base}[controller]\nkind = \"pd_gravity\"\ngain = 3.0\n"),
             "[controller]",
             "unknown field `gain`",
+        ),
+        (
+            format!("{base}{ctl}[effects]\nall = true\nwindow = [5.0, 9.0]\n"),
+            "[effects] window",
+            "lies outside the run [0, 0.1]",
+        ),
+        (
+            format!(
+                "{base}{ctl}[[loads]]\ntorque = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\npoint = [0.0, 0.0, 0.1]\nstart = 0.0\nend = 1.0\n"
+            ),
+            "[[loads]] #1 point",
+            "has no point",
+        ),
+        // Controller and trajectory keys the kind does not use, and keys a kind needs.
+        (
+            format!(
+                "{base}[controller]\nkind = \"cartesian_impedance\"\nlink = \"lwr_flange\"\nkp = [1e9]\n"
+            ),
+            "[controller] kp",
+            "cartesian_impedance does not use `kp`",
+        ),
+        (
+            format!("{base}[controller]\nkind = \"pd_gravity\"\nlink = \"no_such_link\"\n"),
+            "[controller] link",
+            "pd_gravity does not use `link`",
+        ),
+        (
+            format!(
+                "rigid = true\n{base}[controller]\nkind = \"pd_gravity\"\ntorque_feedback = 4.0\n"
+            ),
+            "[controller] torque_feedback",
+            "acts on elastic joints",
+        ),
+        (
+            format!("{base}{ctl}[trajectory]\nkind = \"sinusoid\"\nomega = [1.0]\n"),
+            "[trajectory]",
+            "a sinusoid trajectory needs `amplitude`",
+        ),
+        (
+            format!("{base}{ctl}[trajectory]\nkind = \"waypoints\"\n"),
+            "[trajectory]",
+            "a waypoints trajectory needs `points`",
+        ),
+        (
+            format!(
+                "{base}{ctl}[trajectory]\nkind = \"quintic\"\nq1 = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\nduration = 1.0\namplitude = [0.1]\n"
+            ),
+            "[trajectory] amplitude",
+            "a quintic trajectory does not use `amplitude`",
+        ),
+        (
+            format!(
+                "{base}{ctl}[trajectory]\nkind = \"quintic\"\nq1 = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]\nduration = 1.0\nt0 = -5.0\n"
+            ),
+            "[trajectory] t0",
+            "must be >= 0",
         ),
         // A reaction that could never fire (its monitor has no thresholds), and a retract
         // without the force estimate it moves along (it was a plain hold).
