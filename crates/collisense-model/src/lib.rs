@@ -56,7 +56,8 @@ pub struct Robot<const N: usize> {
     pub base_inertia: Inertia,
     /// Each movable joint's URDF `<dynamics friction damping>` as link-side Coulomb and
     /// viscous friction (zero without one), model order. The friction of
-    /// [`Robot::profile_or_rigid`] when no profile is loaded; a profile's friction replaces it.
+    /// [`Robot::profile_or_rigid`] when no profile is loaded, and of a profile's joint that
+    /// sets no `link_friction` (one that does replaces it).
     pub urdf_friction: Vec<Friction>,
     /// The robot profile, if one was loaded.
     pub profile: Option<Profile>,
@@ -92,12 +93,18 @@ impl<const N: usize> Robot<N> {
                 "profile does not match the robot's joints",
             ));
         }
-        // A torque limit the profile leaves unknown (0) is the URDF's effort limit, if any.
+        // A torque limit the profile leaves unknown (0) is the URDF's effort limit, if any, and
+        // a link friction it does not set is the URDF's `<dynamics>`.
         let mut profile = profile;
         for (i, j) in profile.joints.iter_mut().enumerate() {
             let effort = self.model.limits(i).effort;
             if j.torque_limit == 0.0 && effort.is_finite() {
                 j.torque_limit = effort;
+            }
+            if !j.link_friction_given {
+                if let Some(f) = self.urdf_friction.get(i) {
+                    j.link_friction = *f;
+                }
             }
         }
         if let Some(g) = profile.gravity {

@@ -107,6 +107,9 @@ pub struct JointProfile {
     pub motor_friction: Friction,
     /// Link-side friction `tau_F,q` (13).
     pub link_friction: Friction,
+    /// True if the profile sets `link_friction` for this joint (in its table or in
+    /// `[defaults]`); where it does not, the robot keeps its URDF's `<dynamics>`.
+    pub link_friction_given: bool,
 }
 
 /// Sensor specifications and nonidealities (the survey's Sec. VII-B list).
@@ -275,6 +278,7 @@ impl Profile {
                 torque_sensor_range: pick(specific.torque_sensor_range, d.torque_sensor_range, 0.0),
                 motor_friction: RawFriction::over(specific.motor_friction, d.motor_friction),
                 link_friction: RawFriction::over(specific.link_friction, d.link_friction),
+                link_friction_given: specific.link_friction.is_some() || d.link_friction.is_some(),
             };
             // Where a value came from: the joint's own table when it sets the key, else
             // [defaults] (a bad default is named there, with its line, not under the joint).
@@ -333,6 +337,21 @@ impl Profile {
                     format!(
                         "`gear_ratio` must be > 0, got {}{}",
                         jp.gear_ratio,
+                        for_joint(own)
+                    ),
+                ));
+            }
+            if jp.damping > 0.0 && jp.stiffness == 0.0 {
+                // D_J acts between motor and link (13); a rigid joint has no such spring.
+                let own = specific.damping.is_some();
+                let (element, line) = whence("damping", own);
+                return Err(LoadError::new(
+                    file,
+                    line,
+                    &element,
+                    format!(
+                        "`damping` is the joint damping D_J of an elastic joint (13) and needs \
+                         `stiffness` > 0; for a rigid joint use `link_friction.viscous`{}",
                         for_joint(own)
                     ),
                 ));
@@ -403,6 +422,24 @@ impl Profile {
                 }
             }
             joints.push(jp);
+        }
+        // Elastic joints (13)-(17) or rigid ones (5), not both: a stiffness forgotten on one
+        // joint made the robot elastic and dropped the motor inertia of the rest.
+        let elastic = joints.iter().filter(|j| j.stiffness > 0.0).count();
+        if elastic > 0 && elastic < joints.len() {
+            let k = joints.iter().position(|j| j.stiffness == 0.0).unwrap_or(0);
+            let name = joint_names.get(k).map_or("", String::as_str);
+            let table = format!("[joints.{name}]");
+            return Err(LoadError::new(
+                file,
+                key_line(text, &table, "stiffness"),
+                &table,
+                format!(
+                    "{elastic} of {} joints have a `stiffness` and '{name}' has none: a \
+                     profile's joints are all elastic or all rigid",
+                    joints.len()
+                ),
+            ));
         }
         Ok(Profile {
             gravity: raw.gravity,

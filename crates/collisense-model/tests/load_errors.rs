@@ -310,6 +310,34 @@ fn profile_values_are_validated() {
     assert!(profile("[sensors]\nposition_delay = 1.0\n").is_ok());
 }
 
+/// Joint damping D_J is the elastic joint's (13): on a rigid joint it was accepted and
+/// ignored. A stiffness on some joints only made the robot elastic and dropped the motor
+/// inertia of the others, silently.
+#[test]
+fn rigid_joint_damping_and_mixed_elastic_and_rigid_joints_are_refused() {
+    let e = profile("[joints.j1]\ndamping = 50.0\n").expect_err("rigid damping");
+    let s = e.to_string();
+    assert!(
+        s.contains("[joints.j1]") && s.contains("needs `stiffness` > 0") && s.contains("viscous"),
+        "{s}"
+    );
+    let e = profile("[defaults]\ndamping = 2.0\n").expect_err("rigid default damping");
+    assert!(e.to_string().contains("[defaults]"), "{e}");
+    let e = profile(
+        "[joints.j1]\nstiffness = 100.0\nmotor_inertia = 1.0\n[joints.j2]\nmotor_inertia = 1.0\n",
+    )
+    .expect_err("mixed");
+    let s = e.to_string();
+    assert!(
+        s.contains("[joints.j2]") && s.contains("1 of 2 joints have a `stiffness`"),
+        "{s}"
+    );
+    assert!(
+        profile("[defaults]\nstiffness = 100.0\nmotor_inertia = 1.0\ndamping = 0.5\n").is_ok(),
+        "all elastic, with damping"
+    );
+}
+
 /// A bad value is named where it is written, with its line: a default under `[defaults]`
 /// (for the joint that takes it; it used to be reported under the joint's own table, with no
 /// line), a joint's own value under its table, a friction sub-table at its header.
@@ -369,7 +397,7 @@ motor_inertia = 1.0
     assert!(e.message.contains("(for joint 'j2')"), "{e}");
     let e = profile(
         "[joints.j1]
-damping = 0.1
+gear_ratio = 100.0
 
 [joints.j1.motor_friction]
 coulomb = -0.1
@@ -684,10 +712,29 @@ fn without_a_profile_the_urdf_gives_torque_limits_and_friction() {
         "unknown in the profile: the URDF's"
     );
     assert_eq!(p.joints[1].torque_limit, 5.0);
+    // A profile that says nothing of link friction keeps the URDF's, as it keeps its effort
+    // limit (placing such a profile beside the URDF used to drop the friction); one that sets
+    // it, in the joint's table or in [defaults], replaces it.
     assert_eq!(
-        p.joints[0].link_friction.coulomb, 0.0,
-        "the profile's friction"
+        p.joints[0].link_friction.coulomb, 0.3,
+        "not in the profile: the URDF's"
     );
+    assert_eq!(p.joints[0].link_friction.viscous, 0.1);
+    for text in [
+        "[joints.j1.link_friction]\ncoulomb = 0.0\n",
+        "[defaults.link_friction]\nviscous = 0.0\n",
+    ] {
+        let mut r =
+            load(&robot(&format!("{}{}{}{}", link("l1"), link("l2"), j1, j2))).expect("loads");
+        let prof = Profile::from_str_named(text, "p.toml", &r.joint_names).expect("profile");
+        r.apply_profile(prof, "p.toml").expect("applies");
+        let f = r.profile_or_rigid().joints[0].link_friction;
+        assert_eq!(
+            (f.coulomb, f.viscous),
+            (0.0, 0.0),
+            "{text}: the profile's friction"
+        );
+    }
 
     let bad = text.replace(r#"friction="0.3""#, r#"friction="-0.3""#);
     let s = err(&bad);
