@@ -1261,12 +1261,13 @@ fn demo(ui: &Ui, out: &Path) -> Result<serde_json::Value, Failure> {
                 }
             }
         }
-        if dims == 1 {
-            mx = vec![mx[0]; n];
-        }
-        m.thresholds = Some(ThresholdSpec::Values(PerJoint::List(
-            mx.iter().map(|x| 1.25 * x + 0.1).collect(),
-        )));
+        let level = |x: f64| 1.25 * x + 0.1;
+        // An energy observer's signal is one number, and so is its threshold.
+        m.thresholds = Some(ThresholdSpec::Values(if dims == 1 {
+            PerJoint::Scalar(level(mx[0]))
+        } else {
+            PerJoint::List(mx.iter().map(|x| level(*x)).collect())
+        }));
     }
     // 2. The collision, recorded.
     let mut runner = Runner::new(&sc, robot.clone(), &file)?;

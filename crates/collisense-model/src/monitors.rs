@@ -406,7 +406,31 @@ impl<const N: usize> Monitor<N> {
                         "`{key}` of an energy observer is a power [W], not a fraction of a torque limit"
                     )));
                 }
+                if let Some(ThresholdSpec::Values(PerJoint::List(v))) = t {
+                    if v.len() != 1 {
+                        // Only the first entry was used.
+                        return Err(err(format!(
+                            "`{key}` of an energy observer is one power [W], not {} entries",
+                            v.len()
+                        )));
+                    }
+                }
             }
+        }
+        // Observers whose driving torques are fixed by their law read no `torque`.
+        if matches!(
+            c.method,
+            Method::TotalMomentumObserver | Method::MotorFrictionObserver
+        ) && c.torque != default_torque()
+        {
+            let name = if c.method == Method::TotalMomentumObserver {
+                "total momentum observer (70)"
+            } else {
+                "motor friction observer"
+            };
+            return Err(err(format!(
+                "`torque` does not apply to the {name}: it reads both tau_m and tau_J"
+            )));
         }
         let gain: JointVector<N> = match (&c.gain, c.method.is_scalar()) {
             (PerJoint::List(v), true) => JointVector::from_element(v[0]),
@@ -504,9 +528,11 @@ impl<const N: usize> Monitor<N> {
                     .with_integration(integration),
             ),
         };
+        // A scalar method's threshold is one number (on its "joint" 0).
+        let dof = if c.method.is_scalar() { 1 } else { n };
         let resolve = |t: &ThresholdSpec, what: &str| -> Result<JointVector<N>, LoadError> {
             match t {
-                ThresholdSpec::Values(v) => v.resolve(n, what).map_err(err),
+                ThresholdSpec::Values(v) => v.resolve(dof, what).map_err(err),
                 ThresholdSpec::Fraction {
                     fraction_of_torque_limit,
                 } => {
@@ -527,7 +553,7 @@ impl<const N: usize> Monitor<N> {
         };
         // A threshold that is not a positive number would flag a collision on every sample
         // (the detector's test is `!(|mu| <= threshold)`).
-        let positive = |v: JointVector<N>, what: &str| match (0..n)
+        let positive = |v: JointVector<N>, what: &str| match (0..dof)
             .find(|&i| !(v[i].is_finite() && v[i] > 0.0))
         {
             Some(i) => Err(err(format!(
@@ -549,7 +575,7 @@ impl<const N: usize> Monitor<N> {
             })
             .transpose()?;
         if let (Some(hi), Some(lo)) = (&thresholds, &contact) {
-            if let Some(i) = (0..n).find(|&i| hi[i] < lo[i]) {
+            if let Some(i) = (0..dof).find(|&i| hi[i] < lo[i]) {
                 return Err(err(format!(
                     "`contact_thresholds` must not exceed `thresholds`: {} > {} on joint {}",
                     lo[i], hi[i], robot.joint_names[i]
@@ -558,7 +584,6 @@ impl<const N: usize> Monitor<N> {
         }
         let detector = thresholds.map(|hi| {
             let lo = contact.unwrap_or(hi);
-            let dof = if c.method.is_scalar() { 1 } else { n };
             Detector::new(dof, ThresholdPolicy::two_level(lo, hi), c.debounce)
         });
         let wrench = match &c.wrench_link {

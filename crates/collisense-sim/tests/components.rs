@@ -1879,6 +1879,22 @@ fn scenario_errors_name_the_offending_key() {
             "[[loads]] #1 point",
             "has no point",
         ),
+        // An energy observer's threshold is one power: of seven entries only the first was
+        // used. A total momentum observer reads both torques: `torque` was ignored.
+        (
+            format!(
+                "{base}{ctl}[[monitor]]\nmethod = \"energy_observer\"\nthresholds = [1000.0, 0.001, 0.001, 0.001, 0.001, 0.001, 0.001]\n"
+            ),
+            "[[monitor]] #1",
+            "is one power [W], not 7 entries",
+        ),
+        (
+            format!(
+                "{base}{ctl}[[monitor]]\nmethod = \"total_momentum_observer\"\ntorque = \"joint\"\n"
+            ),
+            "[[monitor]] #1",
+            "`torque` does not apply to the total momentum observer",
+        ),
         // Controller and trajectory keys the kind does not use, and keys a kind needs.
         (
             format!(
@@ -2472,4 +2488,17 @@ fn mesh_only_links_are_named_when_an_obstacle_could_touch_them() {
     };
     assert!(e.contains("lwr_link_4") && e.contains("mesh"), "{e}");
     Runner::new(&scenario(body), robot, FILE).expect("free motion needs no contact geometry");
+}
+
+/// An energy observer's one threshold may be written as a number or a one-entry list (the
+/// list form used to be refused as "1 entries, the robot has 7 joints").
+#[test]
+fn an_energy_observer_takes_one_threshold_in_either_form() {
+    for th in ["5.0", "[5.0]"] {
+        runner(&format!(
+            "duration = 0.01\nq0 = [0.0, 0.6, 0.0, -1.2, 0.0, 0.8, 0.0]\n\
+             [controller]\nkind = \"pd_gravity\"\n\
+             [[monitor]]\nmethod = \"energy_observer\"\ntorque = \"joint\"\nthresholds = {th}\n"
+        ));
+    }
 }
