@@ -62,6 +62,12 @@ const NUMBER_ATTRIBUTES: [(&str, &str, bool); 18] = [
 /// rad), and a negative or nan limit became "unlimited". Unexpanded xacro is refused too: its
 /// macros would silently be missing from the robot.
 fn check_attributes(doc: &roxmltree::Document, file: &str) -> Result<(), LoadError> {
+    // URDF 1.2 makes a limit's `velocity` optional (unlimited when omitted).
+    let version = doc.root_element().attribute("version").and_then(|v| {
+        let (major, minor) = v.trim().split_once('.')?;
+        Some((major.parse::<u32>().ok()?, minor.parse::<u32>().ok()?))
+    });
+    let velocity_optional = version.is_some_and(|v| v >= (1, 2));
     for node in doc.root_element().descendants().filter(|n| n.is_element()) {
         let tag = node.tag_name().name();
         let at = |attr: &str, value: &str, what: &str| {
@@ -93,9 +99,10 @@ fn check_attributes(doc: &roxmltree::Document, file: &str) -> Result<(), LoadErr
                 ));
             }
         }
-        // The URDF spec requires a joint limit's `velocity` (and `effort`); urdf-rs reports a
-        // missing one without a line. Zero is how a file says "unknown".
+        // The URDF spec before 1.2 requires a joint limit's `velocity` (and `effort`);
+        // urdf-rs reports a missing one without a line. Zero is how a file says "unknown".
         if tag == "limit"
+            && !velocity_optional
             && node
                 .parent_element()
                 .is_some_and(|p| p.has_tag_name("joint"))
@@ -105,7 +112,7 @@ fn check_attributes(doc: &roxmltree::Document, file: &str) -> Result<(), LoadErr
                 file,
                 Some(pos_line(doc, node)),
                 "<limit>",
-                "missing `velocity` (the URDF spec requires it; write velocity=\"0\" if unknown)",
+                "missing `velocity` (the URDF spec before version 1.2 requires it; write velocity=\"0\" if unknown)",
             ));
         }
         for (_, attr) in VECTOR_ATTRIBUTES.iter().filter(|(t, _)| *t == tag) {

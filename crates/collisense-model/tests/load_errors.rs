@@ -681,12 +681,17 @@ fn a_limit_without_velocity_is_named_at_its_line() {
     let e = load(&text).expect_err("must fail");
     assert_eq!(e.line, Some(4), "{e}");
     assert!(e.to_string().contains("<limit>") && e.to_string().contains("missing `velocity`"));
+    // URDF 1.2 makes it optional: unlimited.
+    let v12 = text.replacen("<robot name=", "<robot version=\"1.2\" name=", 1);
+    assert!(v12.contains("version=\"1.2\""), "{v12}");
+    let r = load(&v12).expect("URDF 1.2 without velocity");
+    assert_eq!(r.model.limits(0).velocity, f64::INFINITY);
 }
 
 /// Without a profile, what the URDF says is not lost: the effort limit is the torque limit
 /// (so thresholds can be a fraction of it) and `<dynamics>` is the link-side friction. A
-/// profile's friction replaces `<dynamics>`, and a torque limit it leaves unknown is the
-/// effort limit.
+/// profile's link friction replaces `<dynamics>` (where it sets none the URDF's stays), and a
+/// torque limit it leaves unknown is the effort limit.
 #[test]
 fn without_a_profile_the_urdf_gives_torque_limits_and_friction() {
     let j1 = r#"<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="40" velocity="2"/><dynamics damping="0.1" friction="0.3"/></joint>"#;
