@@ -242,6 +242,14 @@ impl<const N: usize> Delay<N> {
 }
 
 /// The measurement chain of one robot, applied at the sensor rate.
+///
+/// The tau_J chain, in order: the front end (the true torque with the harmonic-drive ripple
+/// and the hysteresis) through the 300 Hz filter, advanced at the simulation step
+/// ([`SensorChain::advance`]); then, at each sample, the 1 ms delay, the uniform noise and
+/// the 12-bit quantisation. The survey lists the four effects without an order. The noise
+/// enters after the filter, as noise of the sampling electronics would: nothing smooths it
+/// before the monitors, which is the harder case for thresholds (through the filter, a
+/// uniform +-0.3 N m drawn at the simulation rate would reach the samples attenuated).
 #[derive(Clone, Debug)]
 pub struct SensorChain<const N: usize> {
     n: usize,
