@@ -1077,6 +1077,12 @@ def test_out_of_range_errors_say_which_limit():
         mo = cs.MomentumObserver(m, 50.0, 1e-3)
         with pytest.raises(ValueError, match=pattern):
             mo.step(args["q"], args["qd"], args["tau"], t=0.0)
+    # The motor velocity is a velocity (it was described against the effort limit).
+    theta_dot = np.zeros(7)
+    theta_dot[0] = 1e4
+    tm = cs.TotalMomentumObserver(m, 50.0, 1e-3, 2.0)
+    with pytest.raises(ValueError, match=r"theta_dot\[0\] = 10000(\.0)? is out of range \(beyond 10x the model's velocity limit\)"):
+        tm.step(q, np.zeros(7), theta_dot, tau, t=0.0)
 
 
 def test_link_state_estimator_joint_torque_of_a_series_elastic_joint():

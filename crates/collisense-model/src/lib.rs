@@ -101,7 +101,7 @@ impl<const N: usize> Robot<N> {
             if j.torque_limit == 0.0 && effort.is_finite() {
                 j.torque_limit = effort;
             }
-            if !j.link_friction_given {
+            if j.link_friction_unset {
                 if let Some(f) = self.urdf_friction.get(i) {
                     j.link_friction = *f;
                 }

@@ -423,14 +423,12 @@ impl<const N: usize> Monitor<N> {
             Method::TotalMomentumObserver | Method::MotorFrictionObserver
         ) && c.torque != default_torque()
         {
-            let name = if c.method == Method::TotalMomentumObserver {
-                "total momentum observer (70)"
+            let why = if c.method == Method::TotalMomentumObserver {
+                "total momentum observer (70): it is driven by the motor torque tau_m"
             } else {
-                "motor friction observer"
+                "motor friction observer: it reads both tau_m and tau_J"
             };
-            return Err(err(format!(
-                "`torque` does not apply to the {name}: it reads both tau_m and tau_J"
-            )));
+            return Err(err(format!("`torque` does not apply to the {why}")));
         }
         let gain: JointVector<N> = match (&c.gain, c.method.is_scalar()) {
             (PerJoint::List(v), true) => JointVector::from_element(v[0]),

@@ -107,9 +107,10 @@ pub struct JointProfile {
     pub motor_friction: Friction,
     /// Link-side friction `tau_F,q` (13).
     pub link_friction: Friction,
-    /// True if the profile sets `link_friction` for this joint (in its table or in
-    /// `[defaults]`); where it does not, the robot keeps its URDF's `<dynamics>`.
-    pub link_friction_given: bool,
+    /// True if a profile file sets no `link_friction` for this joint (neither in its table
+    /// nor in `[defaults]`): [`crate::Robot::apply_profile`] then keeps the URDF's
+    /// `<dynamics>`. False for a profile built in code, whose `link_friction` is kept.
+    pub link_friction_unset: bool,
 }
 
 /// Sensor specifications and nonidealities (the survey's Sec. VII-B list).
@@ -278,7 +279,7 @@ impl Profile {
                 torque_sensor_range: pick(specific.torque_sensor_range, d.torque_sensor_range, 0.0),
                 motor_friction: RawFriction::over(specific.motor_friction, d.motor_friction),
                 link_friction: RawFriction::over(specific.link_friction, d.link_friction),
-                link_friction_given: specific.link_friction.is_some() || d.link_friction.is_some(),
+                link_friction_unset: specific.link_friction.is_none() && d.link_friction.is_none(),
             };
             // Where a value came from: the joint's own table when it sets the key, else
             // [defaults] (a bad default is named there, with its line, not under the joint).

@@ -740,6 +740,12 @@ fn without_a_profile_the_urdf_gives_torque_limits_and_friction() {
             "{text}: the profile's friction"
         );
     }
+    // A profile built in code keeps the friction it was given.
+    let mut r = load(&robot(&format!("{}{}{}{}", link("l1"), link("l2"), j1, j2))).expect("loads");
+    let mut prof = Profile::rigid(2);
+    prof.joints[0].link_friction.coulomb = 1.5;
+    r.apply_profile(prof, "code").expect("applies");
+    assert_eq!(r.profile_or_rigid().joints[0].link_friction.coulomb, 1.5);
 
     let bad = text.replace(r#"friction="0.3""#, r#"friction="-0.3""#);
     let s = err(&bad);

@@ -40,7 +40,9 @@ pub(crate) fn describe(e: &SampleError, fields: &[(Field, &'static str, bool)]) 
                 "q" => {
                     format!("more than {POSITION_TOLERANCE} rad beyond the model's joint limits")
                 }
-                "qd" => format!("beyond {VELOCITY_FACTOR}x the model's velocity limit"),
+                "qd" | "theta_dot" => {
+                    format!("beyond {VELOCITY_FACTOR}x the model's velocity limit")
+                }
                 _ => format!("beyond {TORQUE_FACTOR}x the model's effort limit"),
             };
             format!("{}[{joint}] = {value} is out of range ({why})", arg(what))

@@ -236,7 +236,8 @@ pub struct CartesianImpedance<const N: usize> {
     pub rotational: (f64, f64),
     /// Desired orientation of the body (world).
     pub rotation: Mat3,
-    /// Joint damping in the null space [N m s/rad].
+    /// Joint damping `-D qd` on every joint [N m s/rad] (not projected into the null space:
+    /// it damps the Cartesian motion too).
     pub null_damping: f64,
     /// Desired position and velocity of the point at time t (world).
     pub target: Box<dyn Fn(f64) -> (Vec3, Vec3) + Send>,

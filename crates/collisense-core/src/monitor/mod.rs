@@ -142,6 +142,9 @@ pub(crate) struct Fields {
     pub tau_m: bool,
     pub tau_j: bool,
     pub desired: bool,
+    /// The method does not subtract `tau_F^` (the motor friction observer): its range is
+    /// not checked (its finiteness still is).
+    pub ignores_tau_f: bool,
 }
 
 // Out of range means physically impossible (a corrupted sample), never merely large: a
@@ -183,7 +186,7 @@ pub(crate) fn validate<const N: usize>(
     finite(&s.tau_f, n, "tau_f")?;
     // A friction estimate is a torque like the others: beyond the range a joint can drive,
     // it is corrupt.
-    for i in 0..n {
+    for i in (0..n).filter(|_| !f.ignores_tau_f) {
         if s.tau_f[i].abs() > TORQUE_FACTOR * model.limits(i).effort {
             return Err(SampleError::OutOfRange {
                 what: "tau_f",

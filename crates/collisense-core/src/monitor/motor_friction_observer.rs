@@ -64,6 +64,7 @@ impl<const N: usize> MotorFrictionObserver<N> {
             theta_dot: true,
             tau_m: true,
             tau_j: true,
+            ignores_tau_f: true,
             ..Fields::default()
         };
         validate(model, s, fields)?;

@@ -112,9 +112,10 @@ impl<const N: usize> FirstOrderResidual<N> {
             finite_terms(v, n, what)?;
         }
         let mut r = JointVector::<N>::zeros();
+        let mut phi = self.cached_phi();
         if self.initialized {
             check_step(dt)?;
-            self.update_phi(n, gain, dt);
+            phi = self.phi_for(n, gain, dt);
             let inv_dt = 1.0 / dt;
             for i in 0..n {
                 let tau_part = match integration {
@@ -122,11 +123,12 @@ impl<const N: usize> FirstOrderResidual<N> {
                     Integration::ZeroOrderHold => self.u_prev[i],
                 };
                 let avg = tau_part - (0.5 * self.bias_prev[i] + 0.5 * bias[i]);
-                let phi = self.phi[i];
-                r[i] = phi * self.r[i] + (1.0 - phi) * ((y[i] - self.y_prev[i]) * inv_dt - avg);
+                let p = phi.phi[i];
+                r[i] = p * self.r[i] + (1.0 - p) * ((y[i] - self.y_prev[i]) * inv_dt - avg);
             }
             finite_terms(&r, n, "r")?;
         }
+        self.commit_phi(phi);
         self.initialized = true;
         for i in 0..n {
             self.r[i] = r[i];
@@ -154,17 +156,19 @@ impl<const N: usize> FirstOrderResidual<N> {
         let n = n.min(N);
         finite_terms(y, n, "y")?;
         let mut r = JointVector::<N>::zeros();
+        let mut phi = self.cached_phi();
         if self.initialized {
             check_step(dt)?;
             finite_terms(avg, n, "avg")?;
-            self.update_phi(n, gain, dt);
+            phi = self.phi_for(n, gain, dt);
             let inv_dt = 1.0 / dt;
             for i in 0..n {
-                let phi = self.phi[i];
-                r[i] = phi * self.r[i] + (1.0 - phi) * ((y[i] - self.y_prev[i]) * inv_dt - avg[i]);
+                let p = phi.phi[i];
+                r[i] = p * self.r[i] + (1.0 - p) * ((y[i] - self.y_prev[i]) * inv_dt - avg[i]);
             }
             finite_terms(&r, n, "r")?;
         }
+        self.commit_phi(phi);
         self.initialized = true;
         for i in 0..n {
             self.r[i] = r[i];
@@ -177,24 +181,54 @@ impl<const N: usize> FirstOrderResidual<N> {
     /// `phi = exp(-K T)`, recomputed when the gain or the number of joints changes, and when
     /// the sample time changes by more than 1e-9 of itself: timestamps of a steady clock
     /// differ by a rounding error from sample to sample (`(t + T) - t != T`), and a cached
-    /// `phi` is then off by at most 1e-9 K T.
+    /// `phi` is then off by at most 1e-9 K T. Computed aside, and kept (with
+    /// [`FirstOrderResidual::commit_phi`]) only with an accepted sample.
     #[inline]
-    fn update_phi(&mut self, n: usize, gain: &JointVector<N>, dt: f64) {
+    fn phi_for(&self, n: usize, gain: &JointVector<N>, dt: f64) -> PhiCache<N> {
         let same_gain = n == self.phi_n && (0..n).all(|i| gain[i] == self.phi_gain[i]);
-        if !(same_gain && (dt - self.phi_dt).abs() <= 1e-9 * dt) {
-            for i in 0..n {
-                self.phi[i] = ComplexField::exp(-gain[i] * dt);
-                self.phi_gain[i] = gain[i];
-            }
-            self.phi_dt = dt;
-            self.phi_n = n;
+        if same_gain && (dt - self.phi_dt).abs() <= 1e-9 * dt {
+            return self.cached_phi();
         }
+        let mut c = self.cached_phi();
+        for i in 0..n {
+            c.phi[i] = ComplexField::exp(-gain[i] * dt);
+            c.gain[i] = gain[i];
+        }
+        c.dt = dt;
+        c.n = n;
+        c
+    }
+
+    /// The cached `phi` with what it was computed for.
+    #[inline]
+    fn cached_phi(&self) -> PhiCache<N> {
+        PhiCache {
+            phi: self.phi,
+            dt: self.phi_dt,
+            gain: self.phi_gain,
+            n: self.phi_n,
+        }
+    }
+
+    /// Keeps `c` as the cached `phi`.
+    #[inline]
+    fn commit_phi(&mut self, c: PhiCache<N>) {
+        (self.phi, self.phi_dt, self.phi_gain, self.phi_n) = (c.phi, c.dt, c.gain, c.n);
     }
 
     /// Invalidates the cached `phi` (it is also recomputed whenever the gain differs).
     pub(crate) fn gain_changed(&mut self) {
         self.phi_dt = f64::NAN;
     }
+}
+
+/// `phi` and the `(dt, gain, n)` it was computed for.
+#[derive(Clone, Copy)]
+struct PhiCache<const N: usize> {
+    phi: JointVector<N>,
+    dt: f64,
+    gain: JointVector<N>,
+    n: usize,
 }
 
 /// `Ok` for a step that is positive and finite.
