@@ -46,7 +46,7 @@ pub use total_momentum_observer::TotalMomentumObserver;
 pub use velocity_observer::VelocityObserver;
 
 use crate::error::SampleError;
-use crate::model::{JointVector, Model};
+use crate::model::{JointVector, Limits, Model};
 
 /// One sample of a robot's proprioceptive signals. Each method reads only the fields it
 /// needs (its docs say which); the others may stay zero.
@@ -183,17 +183,26 @@ pub(crate) fn validate<const N: usize>(
     if !s.t.is_finite() {
         return Err(SampleError::BadTime { dt: s.t });
     }
-    finite(&s.tau_f, n, "tau_f")?;
-    // A friction estimate is a torque like the others: beyond the range a joint can drive,
-    // it is corrupt.
-    for i in (0..n).filter(|_| !f.ignores_tau_f) {
-        if s.tau_f[i].abs() > TORQUE_FACTOR * model.limits(i).effort {
-            return Err(SampleError::OutOfRange {
-                what: "tau_f",
+    // Magnitudes within `factor` x a limit (velocity or effort) of each joint.
+    let within =
+        |v: &JointVector<N>, what: &'static str, factor: f64, limit: fn(&Limits) -> f64| match (0
+            ..n)
+            .find(|&i| v[i].abs() > factor * limit(model.limits(i)))
+        {
+            Some(i) => Err(SampleError::OutOfRange {
+                what,
                 joint: i,
-                value: s.tau_f[i],
-            });
-        }
+                value: v[i],
+            }),
+            None => Ok(()),
+        };
+    let velocity: fn(&Limits) -> f64 = |l| l.velocity;
+    let effort: fn(&Limits) -> f64 = |l| l.effort;
+    finite(&s.tau_f, n, "tau_f")?;
+    if !f.ignores_tau_f {
+        // A friction estimate is a torque like the others: beyond the range a joint can
+        // drive, it is corrupt.
+        within(&s.tau_f, "tau_f", TORQUE_FACTOR, effort)?;
     }
     if f.q {
         finite(&s.q, n, "q")?;
@@ -210,15 +219,7 @@ pub(crate) fn validate<const N: usize>(
     }
     if f.qd {
         finite(&s.qd, n, "qd")?;
-        for i in 0..n {
-            if s.qd[i].abs() > VELOCITY_FACTOR * model.limits(i).velocity {
-                return Err(SampleError::OutOfRange {
-                    what: "qd",
-                    joint: i,
-                    value: s.qd[i],
-                });
-            }
-        }
+        within(&s.qd, "qd", VELOCITY_FACTOR, velocity)?;
     }
     if f.qdd {
         finite(&s.qdd, n, "qdd")?;
@@ -226,28 +227,12 @@ pub(crate) fn validate<const N: usize>(
     if f.theta_dot {
         // The motor velocity reflected through the gear: limited as the link's.
         finite(&s.theta_dot, n, "theta_dot")?;
-        for i in 0..n {
-            if s.theta_dot[i].abs() > VELOCITY_FACTOR * model.limits(i).velocity {
-                return Err(SampleError::OutOfRange {
-                    what: "theta_dot",
-                    joint: i,
-                    value: s.theta_dot[i],
-                });
-            }
-        }
+        within(&s.theta_dot, "theta_dot", VELOCITY_FACTOR, velocity)?;
     }
     for (used, v, what) in [(f.tau_m, &s.tau_m, "tau_m"), (f.tau_j, &s.tau_j, "tau_j")] {
         if used {
             finite(v, n, what)?;
-            for i in 0..n {
-                if v[i].abs() > TORQUE_FACTOR * model.limits(i).effort {
-                    return Err(SampleError::OutOfRange {
-                        what,
-                        joint: i,
-                        value: v[i],
-                    });
-                }
-            }
+            within(v, what, TORQUE_FACTOR, effort)?;
         }
     }
     if f.desired {
