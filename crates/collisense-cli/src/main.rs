@@ -1032,12 +1032,33 @@ fn calibrate(
             );
         }
     };
+    // Thresholds are the largest residual seen: one calibrated on a contact would not flag it.
+    let in_contact = |truth: &[collisense_log::GroundTruthMsg], input: &Path| {
+        let touching: Vec<&collisense_log::GroundTruthMsg> =
+            truth.iter().filter(|g| !g.contacts.is_empty()).collect();
+        if let Some(first) = touching.first() {
+            let mut links: Vec<&str> = touching
+                .iter()
+                .flat_map(|g| g.contacts.iter().map(|c| c.link.as_str()))
+                .collect();
+            links.sort_unstable();
+            links.dedup();
+            eprintln!(
+                "collisense: warning: {} has contact in its ground truth ({} samples from t = {:.3} s, on {}): thresholds calibrated on it will not flag such a contact; calibrate on collision-free runs",
+                input.display(),
+                touching.len(),
+                first.timestamp.secs(),
+                links.join(", ")
+            );
+        }
+    };
     for input in inputs {
         match monitors {
             None => {
                 let rec = collisense_log::read(input)?;
                 same_robot(&rec.joint_names, input)?;
                 cut_short(rec.truncated, input);
+                in_contact(&rec.ground_truth, input);
                 if rec.monitors.is_empty() {
                     return Err(usage(format!(
                         "{}: no monitor channels; give --monitors to replay",
@@ -1066,6 +1087,7 @@ fn calibrate(
                 })?;
                 same_robot(&robot.joint_names, input)?;
                 cut_short(states.info.truncated, input);
+                in_contact(&collisense_log::read(input)?.ground_truth, input);
                 let n = robot.model.dof();
                 let bar = ui.bar(states.len, "calibrate");
                 replay_into(&robot, states, &mut mons, &bar, |_, _, i, o| {

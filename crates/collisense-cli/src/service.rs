@@ -239,12 +239,18 @@ pub fn robot(
     if let Some(e) = error {
         return Err(runtime(e));
     }
+    if stopped {
+        // As simulate, demo and latency: a run stopped by a signal exits 130.
+        return Err(crate::Failure {
+            code: crate::INTERRUPTED,
+            message: format!("robot interrupted after publishing {seq} samples"),
+        });
+    }
     Ok(serde_json::json!({
         "scenario": sc.name,
         "service": service,
         "published": seq,
         "late": late,
-        "interrupted": stopped,
         "first_contact_s": first_contact.as_ref().map(|c| c.0),
         "first_contact_seq": first_contact.as_ref().map(|c| (c.0 * sc.sample_rate).round() as u64),
         "contact_link": first_contact.map(|c| c.1),

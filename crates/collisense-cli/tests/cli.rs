@@ -692,7 +692,9 @@ fn calibrate_fits_the_link_friction_and_replay_applies_it() {
             c.arg("--friction");
         }
         let o = c.arg("--out").arg(out).output().expect("run");
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{err}");
+        assert!(!err.contains("has contact"), "a free run: {err}");
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
         let th: Vec<f64> = v["thresholds"]["momentum"]
             .as_array()
@@ -702,6 +704,50 @@ fn calibrate_fits_the_link_friction_and_replay_applies_it() {
             .collect();
         (v, th)
     };
+    // A recording whose ground truth has a contact is calibrated with a warning: its
+    // thresholds would not flag that contact (it used to go through silently).
+    let hit = dir.path().join("hit.mcap");
+    let o = bin()
+        .args([
+            "--quiet",
+            "simulate",
+            "--scenario",
+            "fig10_head_impact",
+            "--out",
+        ])
+        .arg(&hit)
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = bin()
+        .arg("calibrate")
+        .arg(&hit)
+        .arg("--monitors")
+        .arg(&monitors)
+        .arg("--out")
+        .arg(dir.path().join("hit.toml"))
+        .output()
+        .expect("run");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("hit.mcap has contact in its ground truth") && err.contains("lwr_link_7"),
+        "{err}"
+    );
+    // The README's monitor configuration detects that hit.
+    let o = bin()
+        .args(["--json", "replay"])
+        .arg(&hit)
+        .arg("--monitors")
+        .arg(repo().join("assets/monitors/link_momentum.toml"))
+        .output()
+        .expect("run");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let at = v["detections"]["momentum"]
+        .as_f64()
+        .expect("a detection time");
+    assert!((0.6..0.62).contains(&at), "detected at {at} s: {v}");
     let (plain_file, fric_file) = (dir.path().join("plain.toml"), dir.path().join("fric.toml"));
     let (_, plain) = calibrate(false, &plain_file);
     let (v, corrected) = calibrate(true, &fric_file);
