@@ -46,7 +46,7 @@ pub use total_momentum_observer::TotalMomentumObserver;
 pub use velocity_observer::VelocityObserver;
 
 use crate::error::SampleError;
-use crate::model::{JointVector, Limits, Model};
+use crate::model::{JointVector, Model};
 
 /// One sample of a robot's proprioceptive signals. Each method reads only the fields it
 /// needs (its docs say which); the others may stay zero.
@@ -171,6 +171,24 @@ fn finite<const N: usize>(
     Ok(())
 }
 
+/// `Ok` if `|v_i| <= bound(i)` on the first `n` joints.
+#[inline(always)]
+fn within<const N: usize>(
+    v: &JointVector<N>,
+    n: usize,
+    what: &'static str,
+    bound: impl Fn(usize) -> f64,
+) -> Result<(), SampleError> {
+    match (0..n).find(|&i| v[i].abs() > bound(i)) {
+        Some(i) => Err(SampleError::OutOfRange {
+            what,
+            joint: i,
+            value: v[i],
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Checks the fields a method uses: finite, positions within limits (plus
 /// [`POSITION_TOLERANCE`]), velocities (`qd`, `theta_dot`) within [`VELOCITY_FACTOR`] x and
 /// torques (`tau_m`, `tau_J`, `tau_F^`) within [`TORQUE_FACTOR`] x the limits, a finite time.
@@ -183,26 +201,13 @@ pub(crate) fn validate<const N: usize>(
     if !s.t.is_finite() {
         return Err(SampleError::BadTime { dt: s.t });
     }
-    // Magnitudes within `factor` x a limit (velocity or effort) of each joint.
-    let within =
-        |v: &JointVector<N>, what: &'static str, factor: f64, limit: fn(&Limits) -> f64| match (0
-            ..n)
-            .find(|&i| v[i].abs() > factor * limit(model.limits(i)))
-        {
-            Some(i) => Err(SampleError::OutOfRange {
-                what,
-                joint: i,
-                value: v[i],
-            }),
-            None => Ok(()),
-        };
-    let velocity: fn(&Limits) -> f64 = |l| l.velocity;
-    let effort: fn(&Limits) -> f64 = |l| l.effort;
+    let velocity = |i: usize| VELOCITY_FACTOR * model.limits(i).velocity;
+    let effort = |i: usize| TORQUE_FACTOR * model.limits(i).effort;
     finite(&s.tau_f, n, "tau_f")?;
     if !f.ignores_tau_f {
         // A friction estimate is a torque like the others: beyond the range a joint can
         // drive, it is corrupt.
-        within(&s.tau_f, "tau_f", TORQUE_FACTOR, effort)?;
+        within(&s.tau_f, n, "tau_f", effort)?;
     }
     if f.q {
         finite(&s.q, n, "q")?;
@@ -219,7 +224,7 @@ pub(crate) fn validate<const N: usize>(
     }
     if f.qd {
         finite(&s.qd, n, "qd")?;
-        within(&s.qd, "qd", VELOCITY_FACTOR, velocity)?;
+        within(&s.qd, n, "qd", velocity)?;
     }
     if f.qdd {
         finite(&s.qdd, n, "qdd")?;
@@ -227,12 +232,12 @@ pub(crate) fn validate<const N: usize>(
     if f.theta_dot {
         // The motor velocity reflected through the gear: limited as the link's.
         finite(&s.theta_dot, n, "theta_dot")?;
-        within(&s.theta_dot, "theta_dot", VELOCITY_FACTOR, velocity)?;
+        within(&s.theta_dot, n, "theta_dot", velocity)?;
     }
     for (used, v, what) in [(f.tau_m, &s.tau_m, "tau_m"), (f.tau_j, &s.tau_j, "tau_j")] {
         if used {
             finite(v, n, what)?;
-            within(v, what, TORQUE_FACTOR, effort)?;
+            within(v, n, what, effort)?;
         }
     }
     if f.desired {

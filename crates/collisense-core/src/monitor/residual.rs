@@ -108,14 +108,21 @@ impl<const N: usize> FirstOrderResidual<N> {
     ) -> Result<&JointVector<N>, SampleError> {
         // Only the first n entries are touched: the cost is that of n joints at any capacity.
         let n = n.min(N);
-        for (v, what) in [(y, "y"), (tau, "tau"), (bias, "bias")] {
-            finite_terms(v, n, what)?;
+        if let Some(i) = (0..n).find(|&i| !(y[i] + tau[i] + bias[i]).is_finite()) {
+            // One test per joint on the sum (a sum of finite terms that overflows is as far
+            // beyond any physical range); name the term that is not finite, if one is.
+            let what = [(y, "y"), (tau, "tau"), (bias, "bias")]
+                .iter()
+                .find(|(v, _)| !v[i].is_finite())
+                .map_or("y + tau + bias", |(_, w)| *w);
+            return Err(SampleError::Overflow { what, joint: i });
         }
         let mut r = JointVector::<N>::zeros();
-        let mut phi = self.cached_phi();
+        let mut fresh: Option<PhiCache<N>> = None;
         if self.initialized {
             check_step(dt)?;
-            phi = self.phi_for(n, gain, dt);
+            fresh = self.phi_for(n, gain, dt);
+            let phi = fresh.as_ref().map_or(&self.phi, |c| &c.phi);
             let inv_dt = 1.0 / dt;
             for i in 0..n {
                 let tau_part = match integration {
@@ -123,12 +130,14 @@ impl<const N: usize> FirstOrderResidual<N> {
                     Integration::ZeroOrderHold => self.u_prev[i],
                 };
                 let avg = tau_part - (0.5 * self.bias_prev[i] + 0.5 * bias[i]);
-                let p = phi.phi[i];
+                let p = phi[i];
                 r[i] = p * self.r[i] + (1.0 - p) * ((y[i] - self.y_prev[i]) * inv_dt - avg);
             }
             finite_terms(&r, n, "r")?;
         }
-        self.commit_phi(phi);
+        if let Some(c) = fresh {
+            self.commit_phi(c);
+        }
         self.initialized = true;
         for i in 0..n {
             self.r[i] = r[i];
@@ -156,19 +165,22 @@ impl<const N: usize> FirstOrderResidual<N> {
         let n = n.min(N);
         finite_terms(y, n, "y")?;
         let mut r = JointVector::<N>::zeros();
-        let mut phi = self.cached_phi();
+        let mut fresh: Option<PhiCache<N>> = None;
         if self.initialized {
             check_step(dt)?;
             finite_terms(avg, n, "avg")?;
-            phi = self.phi_for(n, gain, dt);
+            fresh = self.phi_for(n, gain, dt);
+            let phi = fresh.as_ref().map_or(&self.phi, |c| &c.phi);
             let inv_dt = 1.0 / dt;
             for i in 0..n {
-                let p = phi.phi[i];
+                let p = phi[i];
                 r[i] = p * self.r[i] + (1.0 - p) * ((y[i] - self.y_prev[i]) * inv_dt - avg[i]);
             }
             finite_terms(&r, n, "r")?;
         }
-        self.commit_phi(phi);
+        if let Some(c) = fresh {
+            self.commit_phi(c);
+        }
         self.initialized = true;
         for i in 0..n {
             self.r[i] = r[i];
@@ -181,33 +193,26 @@ impl<const N: usize> FirstOrderResidual<N> {
     /// `phi = exp(-K T)`, recomputed when the gain or the number of joints changes, and when
     /// the sample time changes by more than 1e-9 of itself: timestamps of a steady clock
     /// differ by a rounding error from sample to sample (`(t + T) - t != T`), and a cached
-    /// `phi` is then off by at most 1e-9 K T. Computed aside, and kept (with
-    /// [`FirstOrderResidual::commit_phi`]) only with an accepted sample.
+    /// `phi` is then off by at most 1e-9 K T. `None` while the cached one holds; a new one is
+    /// computed aside and kept ([`FirstOrderResidual::commit_phi`]) only with an accepted
+    /// sample.
     #[inline]
-    fn phi_for(&self, n: usize, gain: &JointVector<N>, dt: f64) -> PhiCache<N> {
+    fn phi_for(&self, n: usize, gain: &JointVector<N>, dt: f64) -> Option<PhiCache<N>> {
         let same_gain = n == self.phi_n && (0..n).all(|i| gain[i] == self.phi_gain[i]);
         if same_gain && (dt - self.phi_dt).abs() <= 1e-9 * dt {
-            return self.cached_phi();
+            return None;
         }
-        let mut c = self.cached_phi();
+        let mut c = PhiCache {
+            phi: self.phi,
+            dt,
+            gain: self.phi_gain,
+            n,
+        };
         for i in 0..n {
             c.phi[i] = ComplexField::exp(-gain[i] * dt);
             c.gain[i] = gain[i];
         }
-        c.dt = dt;
-        c.n = n;
-        c
-    }
-
-    /// The cached `phi` with what it was computed for.
-    #[inline]
-    fn cached_phi(&self) -> PhiCache<N> {
-        PhiCache {
-            phi: self.phi,
-            dt: self.phi_dt,
-            gain: self.phi_gain,
-            n: self.phi_n,
-        }
+        Some(c)
     }
 
     /// Keeps `c` as the cached `phi`.
