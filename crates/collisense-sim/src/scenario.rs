@@ -242,12 +242,10 @@ pub struct ReactionSpec {
     pub kind: String,
     /// The monitor (by name) whose detection triggers it.
     pub monitor: String,
-    /// Retract: distance \[m\].
-    #[serde(default = "default_retract")]
-    pub distance: f64,
-    /// Retract: duration \[s\].
-    #[serde(default = "default_retract_t")]
-    pub duration: f64,
+    /// Retract: distance \[m\] (default 0.05; refused for the other kinds).
+    pub distance: Option<f64>,
+    /// Retract: duration \[s\] (default 0.5; refused for the other kinds).
+    pub duration: Option<f64>,
 }
 
 fn default_retract() -> f64 {
@@ -1620,10 +1618,29 @@ impl<const N: usize> Runner<N> {
                         ),
                     ));
                 }
+                if r.kind != "retract" {
+                    for (key, given) in [
+                        ("distance", r.distance.is_some()),
+                        ("duration", r.duration.is_some()),
+                    ] {
+                        if given {
+                            return Err(err(
+                                file,
+                                &format!("[reaction] {key}"),
+                                format!(
+                                    "a {} reaction does not use `{key}` (retract does)",
+                                    r.kind
+                                ),
+                            ));
+                        }
+                    }
+                }
                 let kind = match r.kind.as_str() {
                     "stop" => Reaction::Stop,
                     "retract" => {
-                        for (key, v) in [("distance", r.distance), ("duration", r.duration)] {
+                        let distance = r.distance.unwrap_or_else(default_retract);
+                        let duration = r.duration.unwrap_or_else(default_retract_t);
+                        for (key, v) in [("distance", distance), ("duration", duration)] {
                             if !(v.is_finite() && v > 0.0) {
                                 return Err(err(
                                     file,
@@ -1632,10 +1649,7 @@ impl<const N: usize> Runner<N> {
                                 ));
                             }
                         }
-                        Reaction::Retract {
-                            distance: r.distance,
-                            duration: r.duration,
-                        }
+                        Reaction::Retract { distance, duration }
                     }
                     "none" => Reaction::None,
                     other => {

@@ -1958,6 +1958,15 @@ fn scenario_errors_name_the_offending_key() {
             "[reaction] monitor",
             "needs `isolation = true`",
         ),
+        (
+            format!(
+                "{base}{ctl}[[monitor]]\nname = \"m\"\nmethod = \"momentum_observer\"\n\
+                 thresholds = {{ fraction_of_torque_limit = 0.05 }}\n\
+                 [reaction]\nkind = \"stop\"\nmonitor = \"m\"\ndistance = 0.1\n"
+            ),
+            "[reaction] distance",
+            "a stop reaction does not use `distance`",
+        ),
         // A retract of no time (0/0 in the quintic) or no distance, and a reaction the
         // Cartesian controller would never carry out.
         (
