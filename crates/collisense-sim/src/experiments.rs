@@ -521,7 +521,7 @@ pub fn fig10(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         })
         .fold(0.0, f64::max);
     let centre = p + u * (0.1 + radius + 0.005);
-    file_agrees(&sc, 0, centre, &file)?;
+    file_agrees(sc.obstacles.first().map(|o| o.position), 0, centre, &file)?;
     let (runner, samples) = run(&sc, robot, &file)?;
     let contact: Vec<&RunSample<N>> = samples
         .iter()
@@ -722,11 +722,16 @@ pub fn fig13(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     Ok(r)
 }
 
-/// Checks that obstacle `index` of the scenario file sits at `at`, the position the
-/// experiment derives from the robot and the trajectory (so that the file, run on its own,
-/// is the experiment), to 1 nm.
-fn file_agrees(sc: &Scenario, index: usize, at: Vec3, file: &str) -> Result<(), LoadError> {
-    let written = sc.obstacles.get(index).map(|o| Vec3::from(o.position));
+/// Checks that obstacle `index` of the scenario file, written at `written`, sits at `at`, the
+/// position the experiment derives from the robot and the trajectory (so that the file, run
+/// on its own, is the experiment), to 1 nm.
+fn file_agrees(
+    written: Option<[f64; 3]>,
+    index: usize,
+    at: Vec3,
+    file: &str,
+) -> Result<(), LoadError> {
+    let written = written.map(Vec3::from);
     match written {
         Some(w) if (w - at).amax() <= 1e-9 => Ok(()),
         _ => Err(LoadError {
@@ -806,7 +811,7 @@ pub fn fig15_16(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
     };
     // The hand is where the far end of link 4 passes at 1.3 s, 2 cm in front along its
     // motion (link radius 0.06 m, hand radius 0.05 m).
-    let written = sc.clone();
+    let written = sc.obstacles.first().map(|o| o.position);
     place_on_path(
         &mut sc,
         &robot,
@@ -817,7 +822,7 @@ pub fn fig15_16(src: &dyn ScenarioSource) -> Result<Report, LoadError> {
         0.06 + 0.05 + 0.02,
         &file,
     )?;
-    file_agrees(&written, 0, Vec3::from(sc.obstacles[0].position), &file)?;
+    file_agrees(written, 0, Vec3::from(sc.obstacles[0].position), &file)?;
     let mut free = sc.clone();
     free.obstacles.clear();
     free.reaction = None;

@@ -57,8 +57,8 @@ impl<const N: usize> MomentumObserver<N> {
     /// Replaces the gains (state kept).
     pub fn set_gain(&mut self, model: &Model<N>, gain: JointVector<N>) -> Result<(), SampleError> {
         check_gain(&gain, model.dof())?;
+        // The residual recomputes its phi = exp(-K T) for a gain it has not seen.
         self.gain = gain;
-        self.residual.gain_changed();
         Ok(())
     }
 

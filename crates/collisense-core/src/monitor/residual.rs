@@ -117,36 +117,18 @@ impl<const N: usize> FirstOrderResidual<N> {
                 .map_or("y + tau + bias", |(_, w)| *w);
             return Err(SampleError::Overflow { what, joint: i });
         }
-        let mut r = JointVector::<N>::zeros();
-        let mut fresh: Option<PhiCache<N>> = None;
-        if self.initialized {
-            check_step(dt)?;
-            fresh = self.phi_for(n, gain, dt);
-            let phi = fresh.as_ref().map_or(&self.phi, |c| &c.phi);
-            let inv_dt = 1.0 / dt;
-            for i in 0..n {
-                let tau_part = match integration {
-                    Integration::Trapezoid => 0.5 * self.u_prev[i] + 0.5 * tau[i],
-                    Integration::ZeroOrderHold => self.u_prev[i],
-                };
-                let avg = tau_part - (0.5 * self.bias_prev[i] + 0.5 * bias[i]);
-                let p = phi[i];
-                r[i] = p * self.r[i] + (1.0 - p) * ((y[i] - self.y_prev[i]) * inv_dt - avg);
-            }
-            finite_terms(&r, n, "r")?;
-        }
-        if let Some(c) = fresh {
-            self.commit_phi(c);
-        }
-        self.initialized = true;
+        let (r, fresh) = self.next(n, gain, dt, y, |i| {
+            let tau_part = match integration {
+                Integration::Trapezoid => 0.5 * self.u_prev[i] + 0.5 * tau[i],
+                Integration::ZeroOrderHold => self.u_prev[i],
+            };
+            tau_part - (0.5 * self.bias_prev[i] + 0.5 * bias[i])
+        })?;
         for i in 0..n {
-            self.r[i] = r[i];
-            self.y_prev[i] = y[i];
             self.u_prev[i] = tau[i];
             self.bias_prev[i] = bias[i];
         }
-        self.t_prev = t;
-        Ok(&self.r)
+        Ok(self.commit(n, t, y, &r, fresh))
     }
 
     /// Takes sample `(t, y)` with the interval average of the known input already computed by
@@ -164,22 +146,53 @@ impl<const N: usize> FirstOrderResidual<N> {
     ) -> Result<&JointVector<N>, SampleError> {
         let n = n.min(N);
         finite_terms(y, n, "y")?;
-        let mut r = JointVector::<N>::zeros();
-        let mut fresh: Option<PhiCache<N>> = None;
         if self.initialized {
-            check_step(dt)?;
             finite_terms(avg, n, "avg")?;
-            fresh = self.phi_for(n, gain, dt);
-            let phi = fresh.as_ref().map_or(&self.phi, |c| &c.phi);
-            let inv_dt = 1.0 / dt;
-            for i in 0..n {
-                let p = phi[i];
-                r[i] = p * self.r[i] + (1.0 - p) * ((y[i] - self.y_prev[i]) * inv_dt - avg[i]);
-            }
-            finite_terms(&r, n, "r")?;
         }
+        let (r, fresh) = self.next(n, gain, dt, y, |i| avg[i])?;
+        Ok(self.commit(n, t, y, &r, fresh))
+    }
+
+    /// The new residual `r_k = phi r_{k-1} + (1 - phi) ((y_k - y_{k-1}) / T - avg_k)` (zero
+    /// on the initialising sample) and the `phi` to cache with it, or the reason to refuse
+    /// the sample; nothing is stored.
+    #[inline]
+    fn next(
+        &self,
+        n: usize,
+        gain: &JointVector<N>,
+        dt: f64,
+        y: &JointVector<N>,
+        avg: impl Fn(usize) -> f64,
+    ) -> Result<(JointVector<N>, Option<PhiCache<N>>), SampleError> {
+        let mut r = JointVector::<N>::zeros();
+        if !self.initialized {
+            return Ok((r, None));
+        }
+        check_step(dt)?;
+        let fresh = self.phi_for(n, gain, dt);
+        let phi = fresh.as_ref().map_or(&self.phi, |c| &c.phi);
+        let inv_dt = 1.0 / dt;
+        for i in 0..n {
+            let p = phi[i];
+            r[i] = p * self.r[i] + (1.0 - p) * ((y[i] - self.y_prev[i]) * inv_dt - avg(i));
+        }
+        finite_terms(&r, n, "r")?;
+        Ok((r, fresh))
+    }
+
+    /// Stores an accepted sample: its residual `r`, `y`, the time and a new `phi`.
+    #[inline]
+    fn commit(
+        &mut self,
+        n: usize,
+        t: f64,
+        y: &JointVector<N>,
+        r: &JointVector<N>,
+        fresh: Option<PhiCache<N>>,
+    ) -> &JointVector<N> {
         if let Some(c) = fresh {
-            self.commit_phi(c);
+            (self.phi, self.phi_dt, self.phi_gain, self.phi_n) = (c.phi, c.dt, c.gain, c.n);
         }
         self.initialized = true;
         for i in 0..n {
@@ -187,15 +200,14 @@ impl<const N: usize> FirstOrderResidual<N> {
             self.y_prev[i] = y[i];
         }
         self.t_prev = t;
-        Ok(&self.r)
+        &self.r
     }
 
     /// `phi = exp(-K T)`, recomputed when the gain or the number of joints changes, and when
     /// the sample time changes by more than 1e-9 of itself: timestamps of a steady clock
     /// differ by a rounding error from sample to sample (`(t + T) - t != T`), and a cached
     /// `phi` is then off by at most 1e-9 K T. `None` while the cached one holds; a new one is
-    /// computed aside and kept ([`FirstOrderResidual::commit_phi`]) only with an accepted
-    /// sample.
+    /// computed aside and kept only with an accepted sample.
     #[inline]
     fn phi_for(&self, n: usize, gain: &JointVector<N>, dt: f64) -> Option<PhiCache<N>> {
         let same_gain = n == self.phi_n && (0..n).all(|i| gain[i] == self.phi_gain[i]);
@@ -213,17 +225,6 @@ impl<const N: usize> FirstOrderResidual<N> {
             c.gain[i] = gain[i];
         }
         Some(c)
-    }
-
-    /// Keeps `c` as the cached `phi`.
-    #[inline]
-    fn commit_phi(&mut self, c: PhiCache<N>) {
-        (self.phi, self.phi_dt, self.phi_gain, self.phi_n) = (c.phi, c.dt, c.gain, c.n);
-    }
-
-    /// Invalidates the cached `phi` (it is also recomputed whenever the gain differs).
-    pub(crate) fn gain_changed(&mut self) {
-        self.phi_dt = f64::NAN;
     }
 }
 
